@@ -1,0 +1,324 @@
+//! CPU reference solver: plain Rust, f64, two population copies, written for reading.
+//!
+//! This is the oracle the GPU kernels are tested against on small grids. Each time step:
+//! 1. phi = sum_i h_i on fluid nodes;
+//! 2. ghost phi in boundary solids from the wetting condition;
+//! 3. collision at each fluid node (phase field and hydrodynamics), written to the post
+//!    arrays;
+//! 4. pull streaming with half-way bounce-back at solid nodes.
+//!
+//! The state between steps is the set of streamed (pre-collision) populations.
+//! Equations follow Fakhari, Mitchell, Leonardi & Bolster, PRE 96, 053301 (2017); see
+//! docs/model.md for the exact form and the choices made here.
+
+use crate::grid::{Dims, Flag, Setup, FLUID};
+use crate::lattice::{Lattice, LatticeKind};
+use crate::physics::params::{trt_tau_minus, wetting_ghost, Collision, LatticeParams};
+use crate::solver::{Diagnostics, Fields, Solver};
+
+pub struct CpuSolver {
+    dims: Dims,
+    p: LatticeParams,
+    lg: Lattice,
+    lh: Lattice,
+    flags: Vec<Flag>,
+    boundary: Vec<u32>,
+    faces: Lattice,
+    phi: Vec<f64>,
+    h: Vec<f64>,
+    g: Vec<f64>,
+    h_post: Vec<f64>,
+    g_post: Vec<f64>,
+    step: u64,
+}
+
+/// Macroscopic values at one node, as computed inside the collision.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NodeMacro {
+    pub phi: f64,
+    pub rho: f64,
+    pub pstar: f64,
+    pub u: [f64; 3],
+}
+
+impl CpuSolver {
+    pub fn new(setup: &Setup) -> Self {
+        let dims = setup.dims;
+        let n = dims.count();
+        let lg = Lattice::new(setup.params.lattice_g);
+        let lh = Lattice::new(setup.params.lattice_h);
+        let (qg, qh) = (lg.q(), lh.q());
+        let mut h = vec![0.0; n * qh];
+        let mut g = vec![0.0; n * qg];
+        for k in 0..n {
+            if setup.flags[k] != FLUID {
+                continue;
+            }
+            let u = setup.velocity[k];
+            for i in 0..qh {
+                h[k * qh + i] = setup.phi[k] * lh.gamma(i, u);
+            }
+            for i in 0..qg {
+                g[k * qg + i] = lg.w[i] * setup.pstar[k] + lg.gamma(i, u) - lg.w[i];
+            }
+        }
+        let mut phi = setup.phi.clone();
+        for k in 0..n {
+            if setup.flags[k] != FLUID {
+                phi[k] = 0.0;
+            }
+        }
+        let mut s = CpuSolver {
+            dims,
+            p: setup.params.clone(),
+            lg,
+            lh,
+            flags: setup.flags.clone(),
+            boundary: setup.boundary_solids(),
+            faces: Lattice::new(LatticeKind::D3Q7),
+            phi,
+            h_post: vec![0.0; h.len()],
+            g_post: vec![0.0; g.len()],
+            h,
+            g,
+            step: 0,
+        };
+        s.update_phi();
+        s
+    }
+
+    /// Steps 1 and 2: phi from the populations, then ghost phi in boundary solids.
+    fn update_phi(&mut self) {
+        let qh = self.lh.q();
+        for k in 0..self.dims.count() {
+            if self.flags[k] == FLUID {
+                self.phi[k] = self.h[k * qh..(k + 1) * qh].iter().sum();
+            }
+        }
+        for &s in &self.boundary {
+            let s = s as usize;
+            self.phi[s] = ghost_phi(s, self.dims, &self.flags, &self.phi, &self.p, &self.faces, &self.lg);
+        }
+    }
+
+    /// Macroscopic values and (when `post` is given) post-collision populations at node k.
+    fn node(&self, k: usize, post: Option<(&mut [f64], &mut [f64])>) -> NodeMacro {
+        let p = &self.p;
+        let (lg, lh) = (&self.lg, &self.lh);
+        let (qg, qh) = (lg.q(), lh.q());
+        let phi = self.phi[k];
+        let rho = p.density(phi);
+        let drho = p.rho_l - p.rho_g;
+
+        // Isotropic gradient and Laplacian of phi on the hydrodynamic stencil.
+        let mut grad = [0.0; 3];
+        let mut lap = 0.0;
+        for i in 1..qg {
+            let ph = self.phi[self.dims.neighbour(k, lg.e[i])];
+            for a in 0..3 {
+                grad[a] += lg.w[i] * lg.e[i][a] as f64 * ph;
+            }
+            lap += lg.w[i] * (ph - phi);
+        }
+        for c in grad.iter_mut() {
+            *c /= lg.cs2;
+        }
+        lap *= 2.0 / lg.cs2;
+
+        // Chemical potential (paper eq. 5-6).
+        let mu = 4.0 * p.beta() * phi * (phi - 1.0) * (phi - 0.5) - p.kappa() * lap;
+
+        let g = &self.g[k * qg..(k + 1) * qg];
+        let pstar: f64 = g.iter().sum();
+        let mut j = [0.0; 3];
+        for i in 0..qg {
+            for a in 0..3 {
+                j[a] += g[i] * lg.e[i][a] as f64;
+            }
+        }
+        // Surface tension, pressure and body forces.
+        let mut f = [0.0; 3];
+        for a in 0..3 {
+            f[a] = mu * grad[a] - pstar * lg.cs2 * drho * grad[a] + rho * p.accel[a] + p.force_density[a];
+        }
+        let tau = p.tau(phi);
+        // Viscous force F_mu = -((tau - 1/2)/tau) (sum_i e e g_neq) . grad rho, with the
+        // non-equilibrium part taken at the velocity without F_mu (explicit, local).
+        let u0 = add_scaled(j, f, 0.5 / rho);
+        let mut pi = [[0.0; 3]; 3];
+        for i in 0..qg {
+            let neq = g[i] - (lg.w[i] * pstar + lg.gamma(i, u0) - lg.w[i]);
+            for a in 0..3 {
+                for b in 0..3 {
+                    pi[a][b] += (lg.e[i][a] * lg.e[i][b]) as f64 * neq;
+                }
+            }
+        }
+        let visc = -(tau - 0.5) / tau;
+        for a in 0..3 {
+            f[a] += visc * drho * (pi[a][0] * grad[0] + pi[a][1] * grad[1] + pi[a][2] * grad[2]);
+        }
+        let u = add_scaled(j, f, 0.5 / rho);
+        let m = NodeMacro { phi, rho, pstar, u };
+
+        if let Some((h_post, g_post)) = post {
+            // Hydrodynamics: g_eq = w p* + Gamma(u) - w; forcing w (e.F)/(rho cs2).
+            let mut geq = vec![0.0; qg];
+            let mut fi = vec![0.0; qg];
+            for i in 0..qg {
+                geq[i] = lg.w[i] * pstar + lg.gamma(i, u) - lg.w[i];
+                let ef = lg.e[i][0] as f64 * f[0] + lg.e[i][1] as f64 * f[1] + lg.e[i][2] as f64 * f[2];
+                fi[i] = lg.w[i] * ef / (rho * lg.cs2);
+            }
+            match p.collision {
+                Collision::Bgk => {
+                    let om = 1.0 / tau;
+                    for i in 0..qg {
+                        g_post[i] = g[i] - om * (g[i] - geq[i]) + (1.0 - 0.5 * om) * fi[i];
+                    }
+                }
+                Collision::Trt => {
+                    let (op, om) = (1.0 / tau, 1.0 / trt_tau_minus(tau));
+                    for i in 0..qg {
+                        let o = lg.opp[i];
+                        let (ni, no) = (g[i] - geq[i], g[o] - geq[o]);
+                        g_post[i] = g[i] - op * 0.5 * (ni + no) - om * 0.5 * (ni - no) + (1.0 - 0.5 * om) * fi[i];
+                    }
+                }
+            }
+            // Conservative Allen-Cahn: h_eq = phi Gamma(u), sharpening force
+            // w (e.n) 4 phi (1 - phi) / W along the interface normal n = grad phi / |grad phi|.
+            let gn = (grad[0] * grad[0] + grad[1] * grad[1] + grad[2] * grad[2]).sqrt();
+            let nrm = if gn > 1e-9 { [grad[0] / gn, grad[1] / gn, grad[2] / gn] } else { [0.0; 3] };
+            let lam = 4.0 * phi * (1.0 - phi) / p.width;
+            let om = 1.0 / p.tau_phi();
+            let h = &self.h[k * qh..(k + 1) * qh];
+            for i in 0..qh {
+                let en = lh.e[i][0] as f64 * nrm[0] + lh.e[i][1] as f64 * nrm[1] + lh.e[i][2] as f64 * nrm[2];
+                let heq = phi * lh.gamma(i, u);
+                h_post[i] = h[i] - om * (h[i] - heq) + (1.0 - 0.5 * om) * lh.w[i] * en * lam;
+            }
+        }
+        m
+    }
+
+    fn collide_and_stream(&mut self) {
+        let (qg, qh) = (self.lg.q(), self.lh.q());
+        let mut hp = std::mem::take(&mut self.h_post);
+        let mut gp = std::mem::take(&mut self.g_post);
+        for k in 0..self.dims.count() {
+            if self.flags[k] == FLUID {
+                self.node(k, Some((&mut hp[k * qh..(k + 1) * qh], &mut gp[k * qg..(k + 1) * qg])));
+            }
+        }
+        stream(self.dims, &self.flags, &self.lh, &hp, &mut self.h);
+        stream(self.dims, &self.flags, &self.lg, &gp, &mut self.g);
+        self.h_post = hp;
+        self.g_post = gp;
+    }
+
+    /// Macroscopic values at a node of the current state.
+    pub fn node_macro(&self, k: usize) -> NodeMacro {
+        self.node(k, None)
+    }
+
+    pub fn params(&self) -> &LatticeParams {
+        &self.p
+    }
+}
+
+/// Pull streaming: h_i(x) = h*_i(x - e_i), or h*_opp(i)(x) if x - e_i is solid (half-way
+/// bounce-back).
+fn stream(dims: Dims, flags: &[Flag], lat: &Lattice, post: &[f64], out: &mut [f64]) {
+    let q = lat.q();
+    for k in 0..dims.count() {
+        if flags[k] != FLUID {
+            continue;
+        }
+        for i in 0..q {
+            let e = lat.e[i];
+            let src = dims.neighbour(k, [-e[0], -e[1], -e[2]]);
+            out[k * q + i] = if flags[src] == FLUID { post[src * q + i] } else { post[k * q + lat.opp[i]] };
+        }
+    }
+}
+
+/// Ghost phi of boundary solid s: the wetting condition applied towards each fluid face
+/// neighbour and averaged; solids that touch fluid only along an edge or corner use the
+/// weighted fluid neighbours of the hydrodynamic stencil instead.
+pub fn ghost_phi(s: usize, dims: Dims, flags: &[Flag], phi: &[f64], p: &LatticeParams, faces: &Lattice, lg: &Lattice) -> f64 {
+    let mat = (flags[s] - 1) as usize;
+    let theta = p.contact_angles.get(mat).copied().unwrap_or(std::f64::consts::FRAC_PI_2);
+    let a = 4.0 / p.width * theta.cos();
+    let (mut sum, mut wsum) = (0.0, 0.0);
+    for i in 1..faces.q() {
+        let m = dims.neighbour(s, faces.e[i]);
+        if flags[m] == FLUID {
+            sum += wetting_ghost(phi[m], a);
+            wsum += 1.0;
+        }
+    }
+    if wsum == 0.0 {
+        for i in 1..lg.q() {
+            let m = dims.neighbour(s, lg.e[i]);
+            if flags[m] == FLUID {
+                sum += lg.w[i] * wetting_ghost(phi[m], a);
+                wsum += lg.w[i];
+            }
+        }
+    }
+    if wsum > 0.0 {
+        sum / wsum
+    } else {
+        0.0
+    }
+}
+
+fn add_scaled(a: [f64; 3], b: [f64; 3], s: f64) -> [f64; 3] {
+    [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]]
+}
+
+impl Solver for CpuSolver {
+    fn advance(&mut self, n: u64) -> anyhow::Result<()> {
+        for _ in 0..n {
+            self.collide_and_stream();
+            self.update_phi();
+            self.step += 1;
+        }
+        Ok(())
+    }
+
+    fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    fn fields(&mut self) -> anyhow::Result<Fields> {
+        let n = self.dims.count();
+        let mut f = Fields {
+            dims: self.dims,
+            flags: self.flags.clone(),
+            phi: vec![0.0; n],
+            pressure: vec![0.0; n],
+            velocity: vec![[0.0; 3]; n],
+        };
+        for k in 0..n {
+            if self.flags[k] != FLUID {
+                continue;
+            }
+            let m = self.node(k, None);
+            f.phi[k] = m.phi;
+            f.pressure[k] = m.pstar * m.rho * self.lg.cs2;
+            f.velocity[k] = m.u;
+        }
+        Ok(f)
+    }
+
+    fn diagnostics(&mut self) -> anyhow::Result<Diagnostics> {
+        let f = self.fields()?;
+        Ok(Diagnostics::from_fields(&f, self.p.rho_l, self.p.rho_g, self.step))
+    }
+
+    fn backend(&self) -> String {
+        "cpu-f64 reference".to_string()
+    }
+}

@@ -1,0 +1,96 @@
+//! The node grid, the solid map and the initial state shared by both solvers.
+//!
+//! Index space is periodic on every axis. A no-slip wall is a layer of solid nodes, so
+//! walls, grains and any solid mask go through one bounce-back and one wetting rule; the
+//! wall sits half-way between the last fluid node and the first solid node.
+
+use crate::lattice::{Lattice, LatticeKind};
+use crate::physics::params::LatticeParams;
+
+/// Node flag: 0 = fluid, m + 1 = solid of material m (its contact angle).
+pub type Flag = u32;
+pub const FLUID: Flag = 0;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Dims {
+    pub nx: usize,
+    pub ny: usize,
+    pub nz: usize,
+}
+
+impl Dims {
+    pub fn new(nx: usize, ny: usize, nz: usize) -> Self {
+        Dims { nx, ny, nz }
+    }
+    pub fn count(&self) -> usize {
+        self.nx * self.ny * self.nz
+    }
+    #[inline]
+    pub fn index(&self, x: usize, y: usize, z: usize) -> usize {
+        x + self.nx * (y + self.ny * z)
+    }
+    #[inline]
+    pub fn coords(&self, n: usize) -> [usize; 3] {
+        [n % self.nx, (n / self.nx) % self.ny, n / (self.nx * self.ny)]
+    }
+    /// Periodic neighbour of node n along integer offset e.
+    #[inline]
+    pub fn neighbour(&self, n: usize, e: [i32; 3]) -> usize {
+        let [x, y, z] = self.coords(n);
+        let w = |c: usize, d: i32, len: usize| ((c as i64 + d as i64).rem_euclid(len as i64)) as usize;
+        self.index(w(x, e[0], self.nx), w(y, e[1], self.ny), w(z, e[2], self.nz))
+    }
+    pub fn as_array(&self) -> [usize; 3] {
+        [self.nx, self.ny, self.nz]
+    }
+}
+
+/// Everything a solver needs to start: grid, lattice numbers, solid map, initial fields.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    pub dims: Dims,
+    pub params: LatticeParams,
+    pub flags: Vec<Flag>,
+    /// Initial phase field (1 = water, 0 = air) at every node (ignored in solids).
+    pub phi: Vec<f64>,
+    /// Initial normalised pressure p* = p / (rho cs2); zero if not given.
+    pub pstar: Vec<f64>,
+    /// Initial velocity (lattice units).
+    pub velocity: Vec<[f64; 3]>,
+}
+
+impl Setup {
+    /// A fluid-only setup at rest with the given phase field.
+    pub fn new(dims: Dims, params: LatticeParams, phi: Vec<f64>) -> Self {
+        let n = dims.count();
+        Setup { dims, params, flags: vec![FLUID; n], phi, pstar: vec![0.0; n], velocity: vec![[0.0; 3]; n] }
+    }
+
+    pub fn is_solid(&self, n: usize) -> bool {
+        self.flags[n] != FLUID
+    }
+
+    /// Solid nodes with at least one fluid neighbour in the hydrodynamic stencil: the only
+    /// solids whose (ghost) phase field is ever read, so the only ones the wetting pass visits.
+    pub fn boundary_solids(&self) -> Vec<u32> {
+        boundary_solids(self.dims, &self.flags, self.params.lattice_g)
+    }
+
+    pub fn fluid_count(&self) -> usize {
+        self.flags.iter().filter(|&&f| f == FLUID).count()
+    }
+}
+
+pub fn boundary_solids(dims: Dims, flags: &[Flag], kind: LatticeKind) -> Vec<u32> {
+    let lat = Lattice::new(kind);
+    (0..dims.count())
+        .filter(|&n| flags[n] != FLUID && lat.e.iter().any(|&e| flags[dims.neighbour(n, e)] == FLUID))
+        .map(|n| n as u32)
+        .collect()
+}
+
+/// Equilibrium interface profile phi(xi) = 1/2 + 1/2 tanh(2 xi / W) (paper eq. 3), with xi
+/// the signed distance, positive on the water side.
+pub fn profile(xi: f64, width: f64) -> f64 {
+    0.5 + 0.5 * (2.0 * xi / width).tanh()
+}

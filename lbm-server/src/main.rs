@@ -1,0 +1,3 @@
+fn main() {
+    println!("lbm-server: under construction");
+}

@@ -1,0 +1,2 @@
+//! Model parameters and the closed-form pieces of the model shared by both solvers.
+pub mod params;

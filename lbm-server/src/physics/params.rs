@@ -1,0 +1,167 @@
+//! Model parameters in lattice units (dx = dt = 1, water density = 1).
+//!
+//! The scene holds the physical inputs; `scene::Scene::lattice_params` derives this struct
+//! once, and both solvers (CPU oracle, GPU) read only this. Derived coefficients (beta,
+//! kappa, relaxation rates) are methods so there is one source of truth.
+
+use crate::lattice::LatticeKind;
+use serde::{Deserialize, Serialize};
+
+/// Collision operator of the hydrodynamic distribution g.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Collision {
+    /// Single relaxation time.
+    Bgk,
+    /// Two relaxation times: symmetric part with tau (viscosity), antisymmetric part with the
+    /// rate that makes the "magic" product (tau+ - 1/2)(tau- - 1/2) = 3/16, which puts
+    /// bounce-back walls exactly half-way for any viscosity and damps odd-moment noise.
+    Trt,
+}
+
+/// How the relaxation time varies across the interface.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ViscosityBlend {
+    /// tau = tau_g + phi (tau_l - tau_g) (Fakhari et al. 2017 default).
+    LinearTau,
+    /// 1/tau linear in phi: sharper change across the interface, closer to a harmonic mean
+    /// of viscosities, which is what a layered shear flow needs.
+    InverseTau,
+    /// Dynamic viscosity mu = rho nu linear in phi.
+    LinearDynamic,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct LatticeParams {
+    pub lattice_g: LatticeKind,
+    pub lattice_h: LatticeKind,
+    pub collision: Collision,
+    pub blend: ViscosityBlend,
+    /// Densities (water = 1 by the choice of density unit).
+    pub rho_l: f64,
+    pub rho_g: f64,
+    /// Relaxation times of g in the bulk phases (nu = cs2 (tau - 1/2)).
+    pub tau_l: f64,
+    pub tau_g: f64,
+    /// Mobility M of the Allen-Cahn equation.
+    pub mobility: f64,
+    /// Interface width W.
+    pub width: f64,
+    /// Surface tension gamma.
+    pub sigma: f64,
+    /// Body acceleration (force per unit mass), e.g. gravity.
+    pub accel: [f64; 3],
+    /// Body force per unit volume acting on both phases alike (e.g. a driving pressure gradient).
+    pub force_density: [f64; 3],
+    /// Contact angle (radians, measured in the water) of each solid material; flag = material + 1.
+    pub contact_angles: Vec<f64>,
+}
+
+impl LatticeParams {
+    /// beta = 12 gamma / W (paper eq. 6).
+    pub fn beta(&self) -> f64 {
+        12.0 * self.sigma / self.width
+    }
+    /// kappa = 3/2 gamma W (paper eq. 6).
+    pub fn kappa(&self) -> f64 {
+        1.5 * self.sigma * self.width
+    }
+    /// tau_phi from M = cs2_h (tau_phi - 1/2).
+    pub fn tau_phi(&self) -> f64 {
+        0.5 + self.mobility / crate::lattice::Lattice::new(self.lattice_h).cs2
+    }
+    pub fn density(&self, phi: f64) -> f64 {
+        self.rho_g + phi * (self.rho_l - self.rho_g)
+    }
+    /// Local relaxation time for the chosen blend; phi is clamped to [0, 1] so overshoots
+    /// in the interface cannot produce tau <= 1/2.
+    pub fn tau(&self, phi: f64) -> f64 {
+        let p = phi.clamp(0.0, 1.0);
+        match self.blend {
+            ViscosityBlend::LinearTau => self.tau_g + p * (self.tau_l - self.tau_g),
+            ViscosityBlend::InverseTau => 1.0 / (1.0 / self.tau_g + p * (1.0 / self.tau_l - 1.0 / self.tau_g)),
+            ViscosityBlend::LinearDynamic => {
+                let nu_l = (self.tau_l - 0.5) / 3.0;
+                let nu_g = (self.tau_g - 0.5) / 3.0;
+                let rho = self.density(p);
+                let mu = self.rho_g * nu_g + p * (self.rho_l * nu_l - self.rho_g * nu_g);
+                0.5 + 3.0 * mu / rho
+            }
+        }
+    }
+    /// Blend code shared with the WGSL kernels.
+    pub fn blend_code(&self) -> u32 {
+        match self.blend {
+            ViscosityBlend::LinearTau => 0,
+            ViscosityBlend::InverseTau => 1,
+            ViscosityBlend::LinearDynamic => 2,
+        }
+    }
+}
+
+/// TRT antisymmetric relaxation time for the magic parameter 3/16.
+pub fn trt_tau_minus(tau_plus: f64) -> f64 {
+    0.5 + (3.0 / 16.0) / (tau_plus - 0.5)
+}
+
+/// Ghost phase field in a solid node from the wetting condition
+/// n_w . grad phi = -(4/W) cos(theta) phi_w (1 - phi_w) (Fakhari et al. 2018),
+/// discretised at the half-way wall between the solid node s and the fluid node f:
+/// phi_s - phi_f = a phi_m (1 - phi_m), phi_m = (phi_s + phi_f)/2, a = (4/W) cos(theta).
+/// Solving the quadratic for phi_m keeps the scheme second order at the wall.
+pub fn wetting_ghost(phi_f: f64, a: f64) -> f64 {
+    if a.abs() < 1e-12 {
+        return phi_f;
+    }
+    let b = 2.0 - a;
+    let disc = (b * b + 8.0 * a * phi_f).max(0.0);
+    let phi_m = (-b + disc.sqrt()) / (2.0 * a);
+    2.0 * phi_m - phi_f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ghost_reproduces_equilibrium_profile() {
+        // On the equilibrium profile phi(xi) = 1/2 + 1/2 tanh(2 xi / W), a wall with
+        // theta = 0 must continue the profile: dphi/dxi = (4/W) phi (1-phi).
+        let w = 4.0;
+        let prof = |x: f64| 0.5 + 0.5 * (2.0 * x / w).tanh();
+        for x in [-2.0, -0.5, 0.0, 1.0, 2.5] {
+            let ghost = wetting_ghost(prof(x), 4.0 / w);
+            // The ghost sits one node "up" the profile (towards water).
+            let exact = prof(x + 1.0);
+            assert!((ghost - exact).abs() < 2e-3, "x={x}: {ghost} vs {exact}");
+        }
+        assert_eq!(wetting_ghost(0.3, 0.0), 0.3);
+    }
+
+    #[test]
+    fn tau_blends_hit_the_bulk_values() {
+        let mut p = LatticeParams {
+            lattice_g: LatticeKind::D3Q19,
+            lattice_h: LatticeKind::D3Q7,
+            collision: Collision::Bgk,
+            blend: ViscosityBlend::LinearTau,
+            rho_l: 1.0,
+            rho_g: 0.001,
+            tau_l: 0.8,
+            tau_g: 0.6,
+            mobility: 0.02,
+            width: 4.0,
+            sigma: 0.01,
+            accel: [0.0; 3],
+            force_density: [0.0; 3],
+            contact_angles: vec![],
+        };
+        for b in [ViscosityBlend::LinearTau, ViscosityBlend::InverseTau, ViscosityBlend::LinearDynamic] {
+            p.blend = b;
+            assert!((p.tau(1.0) - 0.8).abs() < 1e-12, "{b:?}");
+            assert!((p.tau(0.0) - 0.6).abs() < 1e-12, "{b:?}");
+            assert!(p.tau(0.5) > 0.5);
+        }
+    }
+}

@@ -1,0 +1,106 @@
+//! What every solver backend offers: advance, macroscopic fields, diagnostics.
+//!
+//! The CPU oracle and the GPU solver implement the same trait so that the scene runner,
+//! the guards and the tests drive either without knowing which one it is.
+
+use crate::grid::{Dims, Flag, FLUID};
+
+/// Macroscopic fields in lattice units (pressure p = p* rho cs2, velocity in lu/step).
+#[derive(Clone, Debug)]
+pub struct Fields {
+    pub dims: Dims,
+    pub flags: Vec<Flag>,
+    pub phi: Vec<f64>,
+    pub pressure: Vec<f64>,
+    pub velocity: Vec<[f64; 3]>,
+}
+
+/// Bulk thresholds: a node counts as bulk water (air) when phi > 1 - BULK (phi < BULK),
+/// i.e. more than ~2.3 lu from the phi = 1/2 surface for W = 4.
+pub const BULK: f64 = 0.01;
+
+/// Whole-domain reductions over fluid nodes, in lattice units.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Diagnostics {
+    pub step: u64,
+    pub fluid_nodes: u64,
+    /// Sum of phi over fluid nodes (water volume in lu^3).
+    pub water_volume: f64,
+    /// Number of fluid nodes with phi > 1/2.
+    pub water_nodes: u64,
+    pub kinetic_energy: f64,
+    pub momentum: [f64; 3],
+    pub max_speed: f64,
+    pub max_speed_node: u64,
+    /// Mean pressure over bulk water / bulk air nodes (NaN where there is none).
+    pub pressure_water: f64,
+    pub pressure_air: f64,
+    pub bulk_water_nodes: u64,
+    pub bulk_air_nodes: u64,
+    /// Number of fluid nodes whose phi, pressure or velocity is not finite, and the first.
+    pub nonfinite: u64,
+    pub first_nonfinite: Option<u64>,
+}
+
+impl Diagnostics {
+    /// Reference reduction on the host, in f64 (the GPU reduces in f32 partial sums).
+    pub fn from_fields(f: &Fields, rho_l: f64, rho_g: f64, step: u64) -> Self {
+        let mut d = Diagnostics { step, ..Default::default() };
+        let (mut pw, mut pa) = (0.0, 0.0);
+        for n in 0..f.dims.count() {
+            if f.flags[n] != FLUID {
+                continue;
+            }
+            let phi = f.phi[n];
+            let p = f.pressure[n];
+            let u = f.velocity[n];
+            if !(phi.is_finite() && p.is_finite() && u.iter().all(|c| c.is_finite())) {
+                if d.first_nonfinite.is_none() {
+                    d.first_nonfinite = Some(n as u64);
+                }
+                d.nonfinite += 1;
+                continue;
+            }
+            d.fluid_nodes += 1;
+            d.water_volume += phi;
+            if phi > 0.5 {
+                d.water_nodes += 1;
+            }
+            let rho = rho_g + phi * (rho_l - rho_g);
+            let u2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+            d.kinetic_energy += 0.5 * rho * u2;
+            for a in 0..3 {
+                d.momentum[a] += rho * u[a];
+            }
+            let s = u2.sqrt();
+            if s > d.max_speed {
+                d.max_speed = s;
+                d.max_speed_node = n as u64;
+            }
+            if phi > 1.0 - BULK {
+                pw += p;
+                d.bulk_water_nodes += 1;
+            } else if phi < BULK {
+                pa += p;
+                d.bulk_air_nodes += 1;
+            }
+        }
+        d.fluid_nodes += d.nonfinite;
+        d.pressure_water = if d.bulk_water_nodes > 0 { pw / d.bulk_water_nodes as f64 } else { f64::NAN };
+        d.pressure_air = if d.bulk_air_nodes > 0 { pa / d.bulk_air_nodes as f64 } else { f64::NAN };
+        d
+    }
+}
+
+pub trait Solver {
+    /// Advance by `n` time steps.
+    fn advance(&mut self, n: u64) -> anyhow::Result<()>;
+    /// Number of steps done since the start.
+    fn step_count(&self) -> u64;
+    /// Macroscopic fields of the current state (a full read-back on the GPU: for output only).
+    fn fields(&mut self) -> anyhow::Result<Fields>;
+    /// Whole-domain reductions of the current state.
+    fn diagnostics(&mut self) -> anyhow::Result<Diagnostics>;
+    /// A short name for logs ("cpu-f64", "gpu <adapter>").
+    fn backend(&self) -> String;
+}
