@@ -103,4 +103,37 @@ pub trait Solver {
     fn diagnostics(&mut self) -> anyhow::Result<Diagnostics>;
     /// A short name for logs ("cpu-f64", "gpu <adapter>").
     fn backend(&self) -> String;
+    /// Keep a copy of the current state (on the device for the GPU) so that a run stopped by
+    /// a guard can still write its last good state.
+    fn save_snapshot(&mut self) -> anyhow::Result<()>;
+    /// Return to the last saved snapshot; false if none was saved.
+    fn restore_snapshot(&mut self) -> anyhow::Result<bool>;
+}
+
+/// Which implementation runs the update.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// wgpu: any Vulkan/Metal/DX12 GPU, or Mesa's lavapipe on a CPU-only machine.
+    Gpu,
+    /// The f64 CPU reference (slow; small grids and cross-checks).
+    Cpu,
+}
+
+impl Backend {
+    /// `LBM_BACKEND=cpu|gpu` (default gpu), for tests and scripts.
+    pub fn from_env() -> Backend {
+        match std::env::var("LBM_BACKEND").as_deref() {
+            Ok("cpu") => Backend::Cpu,
+            _ => Backend::Gpu,
+        }
+    }
+}
+
+/// Build a solver for `setup` on the chosen backend.
+pub fn make_solver(setup: &crate::grid::Setup, backend: Backend) -> anyhow::Result<Box<dyn Solver>> {
+    match backend {
+        Backend::Cpu => Ok(Box::new(crate::cpu::CpuSolver::new(setup))),
+        Backend::Gpu => anyhow::bail!("the GPU backend is not built yet; use --backend cpu"),
+    }
 }

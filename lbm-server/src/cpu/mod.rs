@@ -30,6 +30,7 @@ pub struct CpuSolver {
     h_post: Vec<f64>,
     g_post: Vec<f64>,
     step: u64,
+    snapshot: Option<Box<(Vec<f64>, Vec<f64>, Vec<f64>, u64)>>,
 }
 
 /// Macroscopic values at one node, as computed inside the collision.
@@ -82,6 +83,7 @@ impl CpuSolver {
             h,
             g,
             step: 0,
+            snapshot: None,
         };
         s.update_phi();
         s
@@ -163,8 +165,8 @@ impl CpuSolver {
 
         if let Some((h_post, g_post)) = post {
             // Hydrodynamics: g_eq = w p* + Gamma(u) - w; forcing w (e.F)/(rho cs2).
-            let mut geq = vec![0.0; qg];
-            let mut fi = vec![0.0; qg];
+            let mut geq = [0.0; 27];
+            let mut fi = [0.0; 27];
             for i in 0..qg {
                 geq[i] = lg.w[i] * pstar + lg.gamma(i, u) - lg.w[i];
                 let ef = lg.e[i][0] as f64 * f[0] + lg.e[i][1] as f64 * f[1] + lg.e[i][2] as f64 * f[2];
@@ -320,5 +322,23 @@ impl Solver for CpuSolver {
 
     fn backend(&self) -> String {
         "cpu-f64 reference".to_string()
+    }
+
+    fn save_snapshot(&mut self) -> anyhow::Result<()> {
+        self.snapshot = Some(Box::new((self.h.clone(), self.g.clone(), self.phi.clone(), self.step)));
+        Ok(())
+    }
+
+    fn restore_snapshot(&mut self) -> anyhow::Result<bool> {
+        match &self.snapshot {
+            Some(s) => {
+                self.h.clone_from(&s.0);
+                self.g.clone_from(&s.1);
+                self.phi.clone_from(&s.2);
+                self.step = s.3;
+                Ok(true)
+            }
+            None => Ok(false),
+        }
     }
 }
