@@ -7,7 +7,12 @@
 //! `solver::Solver` and are built from one `grid::Setup`.
 
 pub mod cpu;
+pub mod gpu;
 pub mod grid;
 pub mod lattice;
 pub mod physics;
 pub mod solver;
+pub mod output;
+pub mod run;
+pub mod scene;
+pub mod units;

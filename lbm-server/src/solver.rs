@@ -134,6 +134,9 @@ impl Backend {
 pub fn make_solver(setup: &crate::grid::Setup, backend: Backend) -> anyhow::Result<Box<dyn Solver>> {
     match backend {
         Backend::Cpu => Ok(Box::new(crate::cpu::CpuSolver::new(setup))),
-        Backend::Gpu => anyhow::bail!("the GPU backend is not built yet; use --backend cpu"),
+        Backend::Gpu => {
+            let ctx = crate::gpu::shared_context()?;
+            Ok(Box::new(crate::gpu::GpuSolver::new(ctx, setup)?))
+        }
     }
 }

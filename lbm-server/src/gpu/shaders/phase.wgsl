@@ -1,0 +1,73 @@
+// Step 1 and 2 of a time step: phi = sum_i h_i at fluid nodes (read with the AA pattern of
+// the coming step), then ghost phi in the solids next to fluid (wetting condition).
+
+@compute @workgroup_size(WG)
+fn phase(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let n = linear_id(gid, nwg);
+    if (n >= NN || !is_fluid(n)) {
+        return;
+    }
+    var s = 0.0;
+    if (prm.parity == 0u) {
+        for (var i = 0u; i < QH; i++) {
+            s += h_ld(i, n);
+        }
+    } else {
+        let c = coords(n);
+        for (var i = 0u; i < QH; i++) {
+            let src = neighbour(c, -EH[i]);
+            if (is_fluid(src)) {
+                s += h_ld(OPPH[i], src);
+            } else {
+                s += h_ld(i, n);
+            }
+        }
+    }
+    phi[n] = s;
+}
+
+// Wetting ghost (physics::params::wetting_ghost): phi_s - phi_f = a phi_m (1 - phi_m),
+// phi_m = (phi_s + phi_f) / 2, a = (4/W) cos(theta), solved for phi_m.
+fn wetting_ghost(phi_f: f32, a: f32) -> f32 {
+    if (abs(a) < 1e-12) {
+        return phi_f;
+    }
+    let b = 2.0 - a;
+    let disc = max(b * b + 8.0 * a * phi_f, 0.0);
+    let phi_m = (-b + sqrt(disc)) / (2.0 * a);
+    return 2.0 * phi_m - phi_f;
+}
+
+// One thread per boundary solid (cpu::ghost_phi): average of the ghost towards each fluid
+// face neighbour; solids touching fluid only along edges or corners use the weighted
+// fluid neighbours of the hydrodynamic stencil.
+@compute @workgroup_size(WG)
+fn wetting(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let k = linear_id(gid, nwg);
+    if (k >= prm.nboundary) {
+        return;
+    }
+    let s = boundary[k];
+    let a = WET_A[min(flags[s] - 1u, NMAT - 1u)];
+    let c = coords(s);
+    var sum = 0.0;
+    var wsum = 0.0;
+    // Face directions are 1..6 in every velocity set.
+    for (var i = 1u; i < 7u; i++) {
+        let m = neighbour(c, EG[i]);
+        if (is_fluid(m)) {
+            sum += wetting_ghost(phi[m], a);
+            wsum += 1.0;
+        }
+    }
+    if (wsum == 0.0) {
+        for (var i = 7u; i < QG; i++) {
+            let m = neighbour(c, EG[i]);
+            if (is_fluid(m)) {
+                sum += WTG[i] * wetting_ghost(phi[m], a);
+                wsum += WTG[i];
+            }
+        }
+    }
+    phi[s] = select(0.0, sum / wsum, wsum > 0.0);
+}

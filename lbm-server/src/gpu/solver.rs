@@ -1,0 +1,540 @@
+//! The GPU solver: buffers, pipelines and the time loop on the device.
+//!
+//! A time step is three dispatches in one compute pass (phase, wetting, collide); many
+//! steps go into one queue submission. Parity (even/odd step of the AA pattern) is the only
+//! thing that changes between steps, so two uniform buffers and two bind groups hold it.
+
+use super::context::{GpuContext, GpuError};
+use super::layout::{MemoryPlan, MAX_REDUCE_GROUPS, OUT_WORDS, PARTIAL_WORDS};
+use super::prelude::{self, WORKGROUP};
+use crate::grid::{Dims, Setup, FLUID};
+use crate::lattice::Lattice;
+use crate::solver::{Diagnostics, Fields, Solver};
+use std::sync::Arc;
+use wgpu::util::DeviceExt;
+
+/// Steps encoded per queue submission.
+const STEPS_PER_SUBMIT: u64 = 64;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Params {
+    parity: u32,
+    offset: u32,
+    count: u32,
+    nboundary: u32,
+}
+
+struct Pipelines {
+    phase: wgpu::ComputePipeline,
+    wetting: wgpu::ComputePipeline,
+    collide: wgpu::ComputePipeline,
+    fields: wgpu::ComputePipeline,
+    reduce: wgpu::ComputePipeline,
+}
+
+pub struct GpuSolver {
+    ctx: Arc<GpuContext>,
+    dims: Dims,
+    flags: Vec<u32>,
+    plan: MemoryPlan,
+    pipes: Pipelines,
+    /// Bind groups for even and odd steps, and for observation (its own uniform).
+    groups: [wgpu::BindGroup; 2],
+    obs_group: wgpu::BindGroup,
+    obs_uniform: wgpu::Buffer,
+    phi: wgpu::Buffer,
+    outbuf: wgpu::Buffer,
+    partials: wgpu::Buffer,
+    pops: Vec<wgpu::Buffer>,
+    nboundary: u32,
+    step: u64,
+    snapshot: Option<(Vec<wgpu::Buffer>, wgpu::Buffer, u64)>,
+}
+
+fn dispatch_dims(threads: u32) -> (u32, u32) {
+    let groups = threads.div_ceil(WORKGROUP).max(1);
+    let x = groups.min(65_535);
+    (x, groups.div_ceil(x))
+}
+
+fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// Memory budget in bytes: LBM_GPU_MEMORY_GIB if set; for a CPU adapter (lavapipe) the
+/// host's available memory; otherwise none (allocation failures are still caught).
+fn memory_budget(device_type: &str) -> Option<u64> {
+    if let Ok(v) = std::env::var("LBM_GPU_MEMORY_GIB") {
+        if let Ok(g) = v.parse::<f64>() {
+            return Some((g * (1u64 << 30) as f64) as u64);
+        }
+    }
+    if device_type == "Cpu" {
+        let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+        let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+        let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+        return Some(kb * 1024);
+    }
+    None
+}
+
+impl GpuSolver {
+    /// Plan memory for a setup on this context's adapter without allocating anything.
+    pub fn plan(ctx: &GpuContext, setup: &Setup) -> Result<MemoryPlan, GpuError> {
+        Self::plan_with_binding_limit(ctx, setup, u64::MAX)
+    }
+
+    /// As `plan`, with bindings capped below the adapter's limit (tests use it to exercise
+    /// the chunked layout on small grids).
+    pub fn plan_with_binding_limit(ctx: &GpuContext, setup: &Setup, cap: u64) -> Result<MemoryPlan, GpuError> {
+        let l = &ctx.limits;
+        let plan = MemoryPlan::new(
+            setup.dims,
+            setup.params.lattice_g,
+            setup.params.lattice_h,
+            setup.boundary_solids().len(),
+            (l.max_storage_buffer_binding_size as u64).min(cap),
+            l.max_buffer_size,
+            l.max_storage_buffers_per_shader_stage,
+        )?;
+        if let Some(b) = memory_budget(&ctx.report.device_type) {
+            plan.check_budget(b, false)?;
+        }
+        Ok(plan)
+    }
+
+    pub fn new(ctx: Arc<GpuContext>, setup: &Setup) -> Result<Self, GpuError> {
+        Self::with_binding_limit(ctx, setup, u64::MAX)
+    }
+
+    pub fn with_binding_limit(ctx: Arc<GpuContext>, setup: &Setup, cap: u64) -> Result<Self, GpuError> {
+        let lg = Lattice::new(setup.params.lattice_g);
+        let lh = Lattice::new(setup.params.lattice_h);
+        if prelude::h_to_g(&lg, &lh).is_none() {
+            return Err(GpuError::Lattices { lg: lg.kind.name(), lh: lh.kind.name() });
+        }
+        let plan = Self::plan_with_binding_limit(&ctx, setup, cap)?;
+        let dev = &ctx.device;
+        let dims = setup.dims;
+        let nn = dims.count();
+        let boundary = setup.boundary_solids();
+
+        let oom = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let val = dev.push_error_scope(wgpu::ErrorFilter::Validation);
+        let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
+        let init = |label: &str, data: &[u8]| {
+            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: data, usage: storage })
+        };
+        let flags = init("flags", bytemuck::cast_slice(&setup.flags));
+        let phi0: Vec<f32> = (0..nn).map(|k| if setup.flags[k] == FLUID { setup.phi[k] as f32 } else { 0.0 }).collect();
+        let phi = init("phi", bytemuck::cast_slice(&phi0));
+        let mut blist: Vec<u32> = boundary.clone();
+        if blist.is_empty() {
+            blist.push(0);
+        }
+        let bbuf = init("boundary", bytemuck::cast_slice(&blist));
+        let outbuf = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("field slab"),
+            size: (plan.slab_nodes * OUT_WORDS * 4) as u64,
+            usage: storage,
+            mapped_at_creation: false,
+        });
+        let partials = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("partials"),
+            size: (MAX_REDUCE_GROUPS * PARTIAL_WORDS * 4) as u64,
+            usage: storage,
+            mapped_at_creation: false,
+        });
+        // Populations at equilibrium with the initial fields, chunk by chunk (natural layout,
+        // which is what the first, even, step reads).
+        let mut pops = Vec::new();
+        for (lat, per, chunks, is_h) in [(&lh, plan.h_per_chunk, plan.h_chunks, true), (&lg, plan.g_per_chunk, plan.g_chunks, false)] {
+            for c in 0..chunks {
+                let lo = c * per;
+                let hi = ((c + 1) * per).min(lat.q());
+                let mut data = vec![0f32; (hi - lo) * nn];
+                for i in lo..hi {
+                    let row = &mut data[(i - lo) * nn..(i - lo + 1) * nn];
+                    for (k, v) in row.iter_mut().enumerate() {
+                        if setup.flags[k] != FLUID {
+                            continue;
+                        }
+                        let u = setup.velocity[k];
+                        *v = if is_h {
+                            (setup.phi[k] * lat.gamma(i, u)) as f32
+                        } else {
+                            (lat.w[i] * setup.pstar[k] + lat.gamma(i, u) - lat.w[i]) as f32
+                        };
+                    }
+                }
+                pops.push(init(if is_h { "h" } else { "g" }, bytemuck::cast_slice(&data)));
+            }
+        }
+
+        // One layout for all kernels.
+        let mut entries = vec![
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+                count: None,
+            },
+            storage_entry(1, true),
+            storage_entry(2, false),
+            storage_entry(3, true),
+            storage_entry(4, false),
+            storage_entry(5, false),
+        ];
+        for k in 0..pops.len() as u32 {
+            entries.push(storage_entry(prelude::FIRST_POP_BINDING + k, false));
+        }
+        let bgl = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("lbm"), entries: &entries });
+        let layout = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("lbm"),
+            bind_group_layouts: &[Some(&bgl)],
+            immediate_size: 0,
+        });
+        let nb = boundary.len() as u32;
+        let uniform = |p: Params| {
+            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("params"),
+                contents: bytemuck::bytes_of(&p),
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            })
+        };
+        let u_even = uniform(Params { parity: 0, offset: 0, count: 0, nboundary: nb });
+        let u_odd = uniform(Params { parity: 1, offset: 0, count: 0, nboundary: nb });
+        let obs_uniform = uniform(Params { parity: 0, offset: 0, count: 0, nboundary: nb });
+        let group = |u: &wgpu::Buffer| {
+            let mut e = vec![
+                wgpu::BindGroupEntry { binding: 0, resource: u.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: flags.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: phi.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: bbuf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 4, resource: outbuf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 5, resource: partials.as_entire_binding() },
+            ];
+            for (k, b) in pops.iter().enumerate() {
+                e.push(wgpu::BindGroupEntry { binding: prelude::FIRST_POP_BINDING + k as u32, resource: b.as_entire_binding() });
+            }
+            dev.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("lbm"), layout: &bgl, entries: &e })
+        };
+        let groups = [group(&u_even), group(&u_odd)];
+        let obs_group = group(&obs_uniform);
+
+        let pre = prelude::prelude(dims, &setup.params, &plan);
+        let module = |name: &str, kernel: &str| {
+            dev.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(name),
+                source: wgpu::ShaderSource::Wgsl(prelude::module_source(&pre, kernel).into()),
+            })
+        };
+        let m_phase = module("phase", prelude::PHASE);
+        let m_collide = module("collide", prelude::COLLIDE);
+        let m_observe = module("observe", prelude::OBSERVE);
+        let pipe = |m: &wgpu::ShaderModule, entry: &str| {
+            dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry),
+                layout: Some(&layout),
+                module: m,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        let pipes = Pipelines {
+            phase: pipe(&m_phase, "phase"),
+            wetting: pipe(&m_phase, "wetting"),
+            collide: pipe(&m_collide, "collide"),
+            fields: pipe(&m_observe, "fields"),
+            reduce: pipe(&m_observe, "reduce"),
+        };
+        if let Some(e) = pollster::block_on(val.pop()) {
+            return Err(GpuError::Runtime { what: "building kernels".into(), msg: e.to_string() });
+        }
+        if let Some(e) = pollster::block_on(oom.pop()) {
+            return Err(GpuError::Runtime {
+                what: format!("allocating {:.2} GiB for {} nodes", plan.device_bytes as f64 / (1u64 << 30) as f64, nn),
+                msg: e.to_string(),
+            });
+        }
+        let _ = (u_even, u_odd);
+        Ok(GpuSolver {
+            dims,
+            flags: setup.flags.clone(),
+            plan,
+            pipes,
+            groups,
+            obs_group,
+            obs_uniform,
+            phi,
+            outbuf,
+            partials,
+            pops,
+            nboundary: nb,
+            step: 0,
+            snapshot: None,
+            ctx,
+        })
+    }
+
+    pub fn memory_plan(&self) -> &MemoryPlan {
+        &self.plan
+    }
+
+    pub fn context(&self) -> &GpuContext {
+        &self.ctx
+    }
+
+    fn parity(&self) -> usize {
+        (self.step % 2) as usize
+    }
+
+    /// Phase and wetting passes for the current parity (phi of the current state).
+    fn encode_phase(&self, pass: &mut wgpu::ComputePass<'_>, group: &wgpu::BindGroup) {
+        let (x, y) = dispatch_dims(self.dims.count() as u32);
+        pass.set_bind_group(0, group, &[]);
+        pass.set_pipeline(&self.pipes.phase);
+        pass.dispatch_workgroups(x, y, 1);
+        if self.nboundary > 0 {
+            let (bx, by) = dispatch_dims(self.nboundary);
+            pass.set_pipeline(&self.pipes.wetting);
+            pass.dispatch_workgroups(bx, by, 1);
+        }
+    }
+
+    fn wait(&self, what: &str) -> anyhow::Result<()> {
+        self.ctx
+            .device
+            .poll(wgpu::PollType::Wait { submission_index: None, timeout: None })
+            .map_err(|e| GpuError::Runtime { what: what.into(), msg: e.to_string() })?;
+        Ok(())
+    }
+
+    /// Copy `size` bytes of `src` from `offset` to the host.
+    fn read(&self, src: &wgpu::Buffer, offset: u64, size: u64, enc: Option<wgpu::CommandEncoder>) -> anyhow::Result<Vec<u8>> {
+        let dev = &self.ctx.device;
+        let staging = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("staging"),
+            size,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut enc = enc.unwrap_or_else(|| dev.create_command_encoder(&Default::default()));
+        enc.copy_buffer_to_buffer(src, offset, &staging, 0, size);
+        self.ctx.queue.submit([enc.finish()]);
+        let slice = staging.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait("reading back")?;
+        rx.recv()?.map_err(|e| GpuError::Runtime { what: "mapping a read-back buffer".into(), msg: e.to_string() })?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| GpuError::Runtime { what: "mapping a read-back buffer".into(), msg: e.to_string() })?
+            .to_vec();
+        staging.unmap();
+        Ok(data)
+    }
+
+    fn set_obs(&self, offset: u32, count: u32) {
+        let p = Params { parity: self.parity() as u32, offset, count, nboundary: self.nboundary };
+        self.ctx.queue.write_buffer(&self.obs_uniform, 0, bytemuck::bytes_of(&p));
+    }
+
+    fn copy_all(&self, from: &[&wgpu::Buffer], to: &[&wgpu::Buffer]) {
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        for (a, b) in from.iter().zip(to) {
+            enc.copy_buffer_to_buffer(a, 0, b, 0, a.size());
+        }
+        self.ctx.queue.submit([enc.finish()]);
+    }
+}
+
+impl Solver for GpuSolver {
+    fn advance(&mut self, n: u64) -> anyhow::Result<()> {
+        let (x, y) = dispatch_dims(self.dims.count() as u32);
+        let mut left = n;
+        while left > 0 {
+            let batch = left.min(STEPS_PER_SUBMIT);
+            let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+            {
+                let mut pass = enc.begin_compute_pass(&Default::default());
+                for s in 0..batch {
+                    let group = &self.groups[((self.step + s) % 2) as usize];
+                    // phase + wetting of the state about to collide
+                    let (gx, gy) = (x, y);
+                    pass.set_bind_group(0, group, &[]);
+                    pass.set_pipeline(&self.pipes.phase);
+                    pass.dispatch_workgroups(gx, gy, 1);
+                    if self.nboundary > 0 {
+                        let (bx, by) = dispatch_dims(self.nboundary);
+                        pass.set_pipeline(&self.pipes.wetting);
+                        pass.dispatch_workgroups(bx, by, 1);
+                    }
+                    pass.set_pipeline(&self.pipes.collide);
+                    pass.dispatch_workgroups(gx, gy, 1);
+                }
+            }
+            self.ctx.queue.submit([enc.finish()]);
+            self.step += batch;
+            left -= batch;
+            // Keep at most one submission in flight: bounded queue, prompt error reports.
+            self.wait("advancing")?;
+        }
+        Ok(())
+    }
+
+    fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    fn fields(&mut self) -> anyhow::Result<Fields> {
+        let nn = self.dims.count();
+        let mut f = Fields {
+            dims: self.dims,
+            flags: self.flags.clone(),
+            phi: vec![0.0; nn],
+            pressure: vec![0.0; nn],
+            velocity: vec![[0.0; 3]; nn],
+        };
+        let slab = self.plan.slab_nodes;
+        let mut offset = 0;
+        while offset < nn {
+            let count = slab.min(nn - offset);
+            self.set_obs(offset as u32, count as u32);
+            let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+            {
+                let mut pass = enc.begin_compute_pass(&Default::default());
+                self.encode_phase(&mut pass, &self.obs_group);
+                let (x, y) = dispatch_dims(count as u32);
+                pass.set_pipeline(&self.pipes.fields);
+                pass.dispatch_workgroups(x, y, 1);
+            }
+            let bytes = self.read(&self.outbuf, 0, (count * OUT_WORDS * 4) as u64, Some(enc))?;
+            let v: &[f32] = bytemuck::cast_slice(&bytes);
+            for k in 0..count {
+                let w = &v[k * OUT_WORDS..(k + 1) * OUT_WORDS];
+                f.phi[offset + k] = w[0] as f64;
+                f.pressure[offset + k] = w[1] as f64;
+                f.velocity[offset + k] = [w[2] as f64, w[3] as f64, w[4] as f64];
+            }
+            offset += count;
+        }
+        Ok(f)
+    }
+
+    fn diagnostics(&mut self) -> anyhow::Result<Diagnostics> {
+        let nn = self.dims.count();
+        let groups = (nn as u32).div_ceil(WORKGROUP).clamp(1, MAX_REDUCE_GROUPS as u32);
+        self.set_obs(0, nn as u32);
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            self.encode_phase(&mut pass, &self.obs_group);
+            pass.set_pipeline(&self.pipes.reduce);
+            pass.dispatch_workgroups(groups, 1, 1);
+        }
+        let bytes = self.read(&self.partials, 0, (groups as usize * PARTIAL_WORDS * 4) as u64, Some(enc))?;
+        let w: &[u32] = bytemuck::cast_slice(&bytes);
+        let mut s = [0f64; 12];
+        let (mut vmax, mut arg, mut first) = (-1.0f64, 0u64, u32::MAX);
+        for p in w.chunks_exact(PARTIAL_WORDS) {
+            for k in 0..12 {
+                s[k] += f32::from_bits(p[k]) as f64;
+            }
+            let m = f32::from_bits(p[12]) as f64;
+            if m > vmax {
+                vmax = m;
+                arg = p[13] as u64;
+            }
+            first = first.min(p[14]);
+        }
+        let nonfinite = s[10] as u64;
+        Ok(Diagnostics {
+            step: self.step,
+            fluid_nodes: s[11] as u64,
+            water_volume: s[0],
+            water_nodes: s[1] as u64,
+            kinetic_energy: s[2],
+            momentum: [s[3], s[4], s[5]],
+            max_speed: vmax.max(0.0),
+            max_speed_node: arg,
+            pressure_water: if s[7] > 0.0 { s[6] / s[7] } else { f64::NAN },
+            pressure_air: if s[9] > 0.0 { s[8] / s[9] } else { f64::NAN },
+            bulk_water_nodes: s[7] as u64,
+            bulk_air_nodes: s[9] as u64,
+            nonfinite,
+            first_nonfinite: if nonfinite > 0 { Some(first as u64) } else { None },
+        })
+    }
+
+    fn backend(&self) -> String {
+        format!("gpu {} ({})", self.ctx.report.name, self.ctx.report.backend)
+    }
+
+    fn save_snapshot(&mut self) -> anyhow::Result<()> {
+        if self.snapshot.is_none() {
+            if let Some(b) = memory_budget(&self.ctx.report.device_type) {
+                self.plan.check_budget(b, true)?;
+            }
+            let dev = &self.ctx.device;
+            let mk = |b: &wgpu::Buffer| {
+                dev.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("snapshot"),
+                    size: b.size(),
+                    usage: wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                })
+            };
+            let copies: Vec<wgpu::Buffer> = self.pops.iter().map(mk).collect();
+            let phi = mk(&self.phi);
+            self.snapshot = Some((copies, phi, 0));
+        }
+        if let Some((copies, phi, step)) = &self.snapshot {
+            let mut from: Vec<&wgpu::Buffer> = self.pops.iter().collect();
+            from.push(&self.phi);
+            let mut to: Vec<&wgpu::Buffer> = copies.iter().collect();
+            to.push(phi);
+            let _ = step;
+            self.copy_all(&from, &to);
+        }
+        if let Some(s) = &mut self.snapshot {
+            s.2 = self.step;
+        }
+        Ok(())
+    }
+
+    fn restore_snapshot(&mut self) -> anyhow::Result<bool> {
+        let Some((copies, phi, step)) = &self.snapshot else {
+            return Ok(false);
+        };
+        let mut from: Vec<&wgpu::Buffer> = copies.iter().collect();
+        from.push(phi);
+        let mut to: Vec<&wgpu::Buffer> = self.pops.iter().collect();
+        to.push(&self.phi);
+        self.copy_all(&from, &to);
+        self.step = *step;
+        self.wait("restoring a snapshot")?;
+        Ok(true)
+    }
+}
+
+/// The process-wide GPU context (opened once; tests build many solvers on it).
+pub fn shared_context() -> Result<Arc<GpuContext>, GpuError> {
+    static CTX: std::sync::OnceLock<Result<Arc<GpuContext>, String>> = std::sync::OnceLock::new();
+    CTX.get_or_init(|| GpuContext::new().map(Arc::new).map_err(|e| e.to_string()))
+        .clone()
+        .map_err(GpuError::Device)
+}
