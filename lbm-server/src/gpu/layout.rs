@@ -157,7 +157,7 @@ mod tests {
         let e = MemoryPlan::new(Dims::new(350, 350, 350), LatticeKind::D3Q19, LatticeKind::D3Q7, 0, 128 << 20, 1 << 31, 32)
             .expect_err("too large");
         assert!(e.to_string().contains("max storage binding"), "{e}");
-        let p = MemoryPlan::new(Dims::new(200, 200, 200), LatticeKind::D3Q19, LatticeKind::D3Q7, 0, 1 << 31, 1 << 31, 32)
+        let p = MemoryPlan::new(Dims::new(300, 300, 300), LatticeKind::D3Q19, LatticeKind::D3Q7, 0, 1 << 31, 1 << 31, 32)
             .expect("plan");
         let e = p.check_budget(1 << 30, false).expect_err("over budget");
         assert!(e.to_string().contains("GiB"), "{e}");

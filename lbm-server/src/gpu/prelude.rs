@@ -138,3 +138,64 @@ pub fn prelude(dims: Dims, p: &LatticeParams, plan: &MemoryPlan) -> String {
 pub fn module_source(prelude: &str, kernel: &str) -> String {
     format!("{prelude}\n{COMMON}\n{kernel}")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lattice::LatticeKind;
+    use crate::physics::params::ViscosityBlend;
+
+    fn params(lg: LatticeKind, lh: LatticeKind) -> LatticeParams {
+        LatticeParams {
+            lattice_g: lg,
+            lattice_h: lh,
+            collision: Collision::Trt,
+            blend: ViscosityBlend::LinearTau,
+            rho_l: 1.0,
+            rho_g: 0.001,
+            tau_l: 0.8,
+            tau_g: 0.6,
+            mobility: 0.05,
+            width: 4.0,
+            sigma: 1e-3,
+            accel: [0.0, 0.0, -1e-7],
+            force_density: [0.0; 3],
+            contact_angles: vec![0.4, 2.0],
+        }
+    }
+
+    /// Every kernel module parses and validates with naga (no GPU needed), for each
+    /// lattice pair and for a chunked layout.
+    #[test]
+    fn all_kernels_validate() {
+        let dims = Dims::new(20, 10, 8);
+        let pairs = [
+            (LatticeKind::D3Q19, LatticeKind::D3Q7),
+            (LatticeKind::D3Q27, LatticeKind::D3Q7),
+            (LatticeKind::D3Q15, LatticeKind::D3Q7),
+            (LatticeKind::D3Q27, LatticeKind::D3Q19),
+        ];
+        for (lg, lh) in pairs {
+            for cap in [u64::MAX, 3 * 4 * dims.count() as u64] {
+                let p = params(lg, lh);
+                let plan = MemoryPlan::new(dims, lg, lh, 0, cap.min(1 << 30), 1 << 30, 64).expect("plan");
+                let pre = prelude(dims, &p, &plan);
+                for (name, k) in [("phase", PHASE), ("collide", COLLIDE), ("observe", OBSERVE)] {
+                    let src = module_source(&pre, k);
+                    let module = naga::front::wgsl::parse_str(&src)
+                        .unwrap_or_else(|e| panic!("{name} ({lg:?}/{lh:?}): {}", e.emit_to_string(&src)));
+                    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+                        .validate(&module)
+                        .unwrap_or_else(|e| panic!("{name} ({lg:?}/{lh:?}) invalid: {e:?}"));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn float_literals_are_wgsl() {
+        assert_eq!(f(1.0), "1.0");
+        assert_eq!(f(0.8), "0.8");
+        assert!(f(1e-7).contains('e'));
+    }
+}

@@ -127,15 +127,16 @@ mod tests {
     #[test]
     fn ghost_reproduces_equilibrium_profile() {
         // On the equilibrium profile phi(xi) = 1/2 + 1/2 tanh(2 xi / W), a wall with
-        // theta = 0 must continue the profile: dphi/dxi = (4/W) phi (1-phi).
-        let w = 4.0;
-        let prof = |x: f64| 0.5 + 0.5 * (2.0 * x / w).tanh();
-        for x in [-2.0, -0.5, 0.0, 1.0, 2.5] {
-            let ghost = wetting_ghost(prof(x), 4.0 / w);
-            // The ghost sits one node "up" the profile (towards water).
-            let exact = prof(x + 1.0);
-            assert!((ghost - exact).abs() < 2e-3, "x={x}: {ghost} vs {exact}");
-        }
+        // theta = 0 must continue the profile one node further: dphi/dxi = (4/W) phi (1-phi).
+        // The half-way (midpoint) discretisation has a local error O(1/W^3): about 1e-2 at
+        // W = 4, and at least 6x smaller when W doubles.
+        let worst = |w: f64| {
+            let prof = |x: f64| 0.5 + 0.5 * (2.0 * x / w).tanh();
+            (0..100).map(|i| -5.0 + 0.1 * i as f64).map(|x| (wetting_ghost(prof(x), 4.0 / w) - prof(x + 1.0)).abs()).fold(0.0, f64::max)
+        };
+        let (e4, e8) = (worst(4.0), worst(8.0));
+        assert!(e4 < 0.012, "W=4: {e4}");
+        assert!(e8 < e4 / 6.0, "W=8: {e8} vs W=4: {e4}");
         assert_eq!(wetting_ghost(0.3, 0.0), 0.3);
     }
 
