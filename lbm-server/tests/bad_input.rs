@@ -1,0 +1,193 @@
+//! One test per class of bad scene input: each error must name the key path to change and
+//! the allowed range (or the allowed keys), and nothing may be allocated before it.
+
+use lbm_server::scene::{Scene, SceneError};
+
+/// A valid scene; tests replace one line (or append one) to break it.
+const BASE: &str = r#"
+[domain]
+size_m = [12e-6, 12e-6, 10e-6]
+dx_m = 1e-6
+
+[fluid]
+surface_tension_n_m = 0.072
+[fluid.water]
+density_kg_m3 = 1000.0
+kinematic_viscosity_m2_s = 1e-5
+[fluid.air]
+density_kg_m3 = 10.0
+kinematic_viscosity_m2_s = 1.5e-5
+
+[numerics]
+interface_width_lu = 4
+mobility_lu = 0.05
+tau_water = 0.8
+
+[boundary]
+z_min = { wall = { contact_angle_deg = 45 } }
+z_max = { wall = { contact_angle_deg = 90 } }
+
+[[water]]
+shape = "sphere"
+centre_m = [6e-6, 6e-6, 2e-6]
+radius_m = 4e-6
+kind = "drop"
+
+[output]
+steps = 20
+every_steps = 10
+"#;
+
+fn with(old: &str, new: &str) -> String {
+    assert!(BASE.contains(old), "base scene lacks {old:?}");
+    BASE.replacen(old, new, 1)
+}
+
+fn err_of(text: &str) -> String {
+    match Scene::from_toml_str(text) {
+        Ok(_) => panic!("scene was accepted:\n{text}"),
+        Err(e) => {
+            eprintln!("{e}");
+            e.to_string()
+        }
+    }
+}
+
+fn assert_names(msg: &str, parts: &[&str]) {
+    for p in parts {
+        assert!(msg.contains(p), "message lacks {p:?}:\n{msg}");
+    }
+}
+
+#[test]
+fn base_scene_is_valid() {
+    let s = Scene::from_toml_str(BASE).expect("base scene");
+    assert_eq!(s.numbers.dims, [12, 12, 12]);
+    assert_eq!(s.params.contact_angles.len(), 2);
+    assert!(s.numbers.sigma_lu < 0.1);
+}
+
+#[test]
+fn unknown_key_names_table_and_key() {
+    let msg = err_of(&with("dx_m = 1e-6", "dx_m = 1e-6\ndxx_m = 2"));
+    assert_names(&msg, &["domain.dxx_m", "size_m", "dx_m"]);
+    let msg = err_of(&with("mobility_lu = 0.05", "mobility = 0.05"));
+    assert_names(&msg, &["numerics.mobility", "mobility_lu"]);
+    let msg = err_of(&with("radius_m = 4e-6", "radius = 4e-6"));
+    assert_names(&msg, &["water[0].radius", "radius_m"]);
+    let msg = err_of(&with("contact_angle_deg = 45", "angle = 45"));
+    assert_names(&msg, &["boundary.z_min.wall.angle", "contact_angle_deg"]);
+    let msg = err_of(&format!("{BASE}\n[extra]\na = 1\n"));
+    assert_names(&msg, &["key `extra`", "domain", "guards"]);
+}
+
+#[test]
+fn relaxation_times() {
+    let msg = err_of(&with("tau_water = 0.8", "tau_water = 0.5"));
+    assert_names(&msg, &["numerics.tau_water", "0.5", "(0.5, 10]"]);
+    let msg = err_of(&with("tau_water = 0.8", "tau_water = 12"));
+    assert_names(&msg, &["numerics.tau_water", "12", "(0.5, 10]"]);
+    // Air far too viscous for this dt: tau_air > 10, the message says which inputs to change.
+    let msg = err_of(&with("kinematic_viscosity_m2_s = 1.5e-5", "kinematic_viscosity_m2_s = 1e-3"));
+    assert_names(&msg, &["fluid.air.kinematic_viscosity_m2_s", "tau_air", "(0.5, 10]", "lower"]);
+    let msg = err_of(&with("tau_water = 0.8", "tau_water = 0.8\ndt_s = 1e-9"));
+    assert_names(&msg, &["numerics.tau_water", "numerics.dt_s", "exclusive"]);
+    let msg = err_of(&with("tau_water = 0.8", "dt_s = 1e-3"));
+    assert_names(&msg, &["numerics.dt_s", "tau_water", "(0.5, 10]"]);
+}
+
+#[test]
+fn interface_width_and_mobility() {
+    let msg = err_of(&with("interface_width_lu = 4", "interface_width_lu = 1.5"));
+    assert_names(&msg, &["numerics.interface_width_lu", "1.5", "[2, inf)"]);
+    let msg = err_of(&with("mobility_lu = 0.05", "mobility_lu = 0"));
+    assert_names(&msg, &["numerics.mobility_lu", "(0, inf)"]);
+    let msg = err_of(&with("mobility_lu = 0.05", "mobility_lu = 5"));
+    assert_names(&msg, &["numerics.mobility_lu", "tau_phi", "(0.5, 10]"]);
+}
+
+#[test]
+fn contact_angle() {
+    for bad in ["0", "180", "-10", "200"] {
+        let msg = err_of(&with("contact_angle_deg = 45", &format!("contact_angle_deg = {bad}")));
+        assert_names(&msg, &["boundary.z_min.wall.contact_angle_deg", bad, "(0, 180)"]);
+    }
+}
+
+#[test]
+fn size_not_multiple_of_dx() {
+    let msg = err_of(&with("size_m = [12e-6, 12e-6, 10e-6]", "size_m = [12.5e-6, 12e-6, 10e-6]"));
+    assert_names(&msg, &["domain.size_m[0]", "12.5", "whole number", "domain.dx_m"]);
+    let msg = err_of(&with("dx_m = 1e-6", "dx_m = -1e-6"));
+    assert_names(&msg, &["domain.dx_m", "(0, inf)"]);
+}
+
+#[test]
+fn unstable_surface_tension_and_density_ratio() {
+    let msg = err_of(&with("surface_tension_n_m = 0.072", "surface_tension_n_m = 1000.0"));
+    assert_names(&msg, &["fluid.surface_tension_n_m", "sigma_lu", "[0, 0.1]", "reduce domain.dx_m", "viscosity"]);
+    let msg = err_of(&with("density_kg_m3 = 10.0", "density_kg_m3 = 0.5"));
+    assert_names(&msg, &["fluid.air.density_kg_m3", "2000", "[1, 1000]"]);
+}
+
+#[test]
+fn mixed_boundary_on_one_axis() {
+    let msg = err_of(&with("z_max = { wall = { contact_angle_deg = 90 } }", "z_max = \"periodic\""));
+    assert_names(&msg, &["boundary.z_min", "boundary.z_max", "periodic", "wall"]);
+    let msg = err_of(&with("z_max = { wall = { contact_angle_deg = 90 } }", "z_max = \"open\""));
+    assert_names(&msg, &["boundary.z_max", "periodic", "wall"]);
+}
+
+#[test]
+fn shapes_outside_the_domain() {
+    let msg = err_of(&with("centre_m = [6e-6, 6e-6, 2e-6]", "centre_m = [6e-6, 6e-6, 20e-6]"));
+    assert_names(&msg, &["water[0].centre_m", "outside", "[0, 0.00001]"]);
+    let msg = err_of(&with("radius_m = 4e-6", "radius_m = 0"));
+    assert_names(&msg, &["water[0].radius_m", "(0, inf)"]);
+    let boxed = format!("{BASE}\n[[water]]\nshape = \"box\"\nmin_m = [0, 0, 20e-6]\nmax_m = [1e-6, 1e-6, 30e-6]\nkind = \"bubble\"\n");
+    let msg = err_of(&boxed);
+    assert_names(&msg, &["water[1]", "does not overlap"]);
+    let shape = with("shape = \"sphere\"", "shape = \"cone\"");
+    assert_names(&err_of(&shape), &["cone", "sphere", "box", "slab", "fill"]);
+}
+
+#[test]
+fn output_and_guards() {
+    let msg = err_of(&with("steps = 20", "end_time_s = 1.0\nsteps = 20"));
+    assert_names(&msg, &["output.end_time_s", "output.steps", "exclusive"]);
+    let msg = err_of(&with("steps = 20\n", ""));
+    assert_names(&msg, &["output.steps", "output.end_time_s"]);
+    let msg = err_of(&format!("{BASE}\n[guards]\nmax_mach = 0\n"));
+    assert_names(&msg, &["guards.max_mach", "(0, 1]"]);
+    let msg = err_of(&format!("{BASE}\n[guards]\ncheck_every_steps = 0\n"));
+    assert_names(&msg, &["guards.check_every_steps", "[1, inf)"]);
+    let msg = err_of(&with("[numerics]", "[numerics]\nlattice_g = \"D3Q7\""));
+    assert_names(&msg, &["numerics.lattice_g", "D3Q19"]);
+}
+
+#[test]
+fn grid_too_large_and_memory_estimate() {
+    let msg = err_of(&with("dx_m = 1e-6", "dx_m = 1e-9"));
+    assert_names(&msg, &["domain.size_m", "domain.dx_m", "nodes", "4294967295"]);
+    let s = Scene::from_toml_str(BASE).expect("base scene");
+    // D3Q19 + D3Q7 + phi + flag = 28 words per node.
+    assert_eq!(s.estimate_bytes(), 4 * 28 * 12 * 12 * 12);
+    assert_eq!(s.node_count(), 12 * 12 * 12);
+}
+
+#[test]
+fn unreadable_and_non_utf8_files() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let missing = dir.path().join("nope.toml");
+    let e = Scene::from_file(&missing).expect_err("missing file");
+    assert!(matches!(e, SceneError::Read { .. }));
+    assert_names(&e.to_string(), &["nope.toml"]);
+    let bad = dir.path().join("latin1.toml");
+    std::fs::write(&bad, b"[domain]\nsize_m = [1, 1, 1] # caf\xe9\n").expect("write");
+    let e = Scene::from_file(&bad).expect_err("non-UTF-8");
+    assert!(matches!(e, SceneError::NotUtf8 { .. }));
+    assert_names(&e.to_string(), &["latin1.toml", "UTF-8"]);
+    let syntax = dir.path().join("syntax.toml");
+    std::fs::write(&syntax, "[domain\n").expect("write");
+    assert_names(&Scene::from_file(&syntax).expect_err("syntax").to_string(), &["syntax.toml", "line 1"]);
+}
