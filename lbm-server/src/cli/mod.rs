@@ -1,0 +1,39 @@
+//! Subcommands. Each lives in its own file with an `Args` struct and a `run(args)`; adding
+//! one (e.g. `bench`) is a new file, a variant in `Command` and a line in `dispatch`.
+
+pub mod check;
+pub mod info;
+pub mod run;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Debug, Parser)]
+#[command(name = "lbm-server", version, about = "Phase-field lattice Boltzmann solver for water and air between grains")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// List GPU adapters and their limits; with --scene, also the scene's lattice numbers.
+    Info(info::Args),
+    /// Run a scene file to its end, writing history.csv, VTK frames and summary.json.
+    Run(run::Args),
+    /// Validate a scene file and print its derived lattice numbers and memory need.
+    Check(check::Args),
+}
+
+pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Info(a) => info::run(a),
+        Command::Run(a) => run::run(a),
+        Command::Check(a) => check::run(a),
+    }
+}
+
+/// Load a scene with the path in the error chain.
+pub fn load_scene(path: &std::path::Path) -> anyhow::Result<lbm_server::scene::Scene> {
+    use anyhow::Context;
+    lbm_server::scene::Scene::from_file(path).with_context(|| format!("invalid scene {}", path.display()))
+}

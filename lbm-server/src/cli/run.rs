@@ -1,0 +1,40 @@
+//! `lbm-server run SCENE.toml --out DIR [--backend gpu|cpu]`.
+
+use anyhow::Context;
+use lbm_server::run::{run_scene, RunOptions};
+use lbm_server::solver::Backend;
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Scene file (TOML, SI units).
+    pub scene: PathBuf,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Solver backend (default: $LBM_BACKEND, else gpu).
+    #[arg(long, value_enum)]
+    pub backend: Option<Backend>,
+    /// Do not draw a progress bar.
+    #[arg(long)]
+    pub no_progress: bool,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let scene = super::load_scene(&args.scene)?;
+    let backend = args.backend.unwrap_or_else(Backend::from_env);
+    eprintln!("{}", scene.numbers);
+    let options = RunOptions { progress: !args.no_progress };
+    let s = run_scene(&scene, &args.out, backend, &options)
+        .with_context(|| format!("run of {} failed (see {})", args.scene.display(), args.out.join("summary.json").display()))?;
+    println!(
+        "done: {} steps on {} in {:.1} s ({:.2} MLUPS); water volume change {:+.3e}; output in {}",
+        s.steps,
+        s.backend,
+        s.wall_time_s,
+        s.mlups,
+        s.final_diagnostics.water_volume_change_rel,
+        s.out_dir.display()
+    );
+    Ok(())
+}

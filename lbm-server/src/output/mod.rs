@@ -1,0 +1,8 @@
+//! Files a run writes: VTK frames, the history CSV and the run summary, all in SI units.
+
+pub mod history;
+pub mod si;
+pub mod summary;
+pub mod vtk;
+
+pub use si::SiDiagnostics;

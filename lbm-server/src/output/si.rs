@@ -1,0 +1,56 @@
+//! Whole-domain diagnostics converted to SI: one row of the history, and the final state
+//! in the summary. Field names carry their unit; `_rel` and `mach` are dimensionless.
+
+use crate::solver::Diagnostics;
+use crate::units::{Quantity, Units};
+use serde::Serialize;
+
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct SiDiagnostics {
+    pub step: u64,
+    pub time_s: f64,
+    /// Sum of phi over fluid nodes times dx^3.
+    pub water_volume_m3: f64,
+    /// V_water / V_water(step 0) - 1 (0 when there was no water at the start).
+    pub water_volume_change_rel: f64,
+    /// Volume of fluid nodes with phi > 1/2.
+    pub water_node_volume_m3: f64,
+    pub max_speed_m_s: f64,
+    /// max |u| / c_s with the lattice sound speed c_s = dx / (dt sqrt 3).
+    pub mach: f64,
+    pub kinetic_energy_j: f64,
+    pub momentum_kg_m_s: [f64; 3],
+    /// Mean pressure over bulk water / bulk air nodes (NaN where there is none).
+    pub pressure_water_pa: f64,
+    pub pressure_air_pa: f64,
+    /// pressure_water_pa - pressure_air_pa (Laplace pressure of drops).
+    pub dp_pa: f64,
+    pub nonfinite_nodes: u64,
+}
+
+impl SiDiagnostics {
+    pub fn new(d: &Diagnostics, units: &Units, initial_water_volume_lu: f64) -> Self {
+        let rel = if initial_water_volume_lu > 0.0 { d.water_volume / initial_water_volume_lu - 1.0 } else { 0.0 };
+        let p = |v: f64| units.pressure_pa(v);
+        SiDiagnostics {
+            step: d.step,
+            time_s: units.time_s(d.step as f64),
+            water_volume_m3: units.volume_m3(d.water_volume),
+            water_volume_change_rel: rel,
+            water_node_volume_m3: units.volume_m3(d.water_nodes as f64),
+            max_speed_m_s: units.velocity_m_s(d.max_speed),
+            mach: mach(d.max_speed),
+            kinetic_energy_j: units.to_si(Quantity::Energy, d.kinetic_energy),
+            momentum_kg_m_s: units.to_si3(Quantity::Momentum, d.momentum),
+            pressure_water_pa: p(d.pressure_water),
+            pressure_air_pa: p(d.pressure_air),
+            dp_pa: p(d.pressure_water - d.pressure_air),
+            nonfinite_nodes: d.nonfinite,
+        }
+    }
+}
+
+/// Mach number of a lattice speed (c_s^2 = 1/3 for every hydrodynamic lattice we allow).
+pub fn mach(speed_lu: f64) -> f64 {
+    speed_lu * 3f64.sqrt()
+}
