@@ -10,9 +10,14 @@ pub struct Args {
 }
 
 /// One line per adapter with its limits.
-// GPU: replace the body with `lbm_server::gpu::describe_adapters()` once the gpu module lands.
+// GPU: the adapter list comes from the gpu module (wgpu enumeration; lavapipe counts too).
 fn adapters() -> Vec<String> {
-    vec!["no GPU backend in this build yet (the CPU reference solver is available: --backend cpu)".to_string()]
+    let list: Vec<String> = lbm_server::gpu::describe_adapters().iter().map(|a| a.to_string()).collect();
+    if list.is_empty() {
+        vec!["none found (install mesa-vulkan-drivers for lavapipe, or use --backend cpu)".to_string()]
+    } else {
+        list
+    }
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
