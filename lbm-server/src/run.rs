@@ -280,7 +280,7 @@ impl<'a> Runner<'a> {
         }
         if self.initial_water > 0.0 {
             let drift = (d.water_volume / self.initial_water - 1.0).abs();
-            if !(drift <= g.max_mass_drift) {
+            if drift.is_nan() || drift > g.max_mass_drift {
                 return Some(located(Guard::MassDrift, None, drift, g.max_mass_drift));
             }
         }

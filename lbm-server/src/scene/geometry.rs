@@ -74,10 +74,10 @@ impl Geometry {
         let mut flags = vec![FLUID; d.count()];
         for (n, flag) in flags.iter_mut().enumerate() {
             let c = d.coords(n);
-            'axes: for a in 0..3 {
+            'axes: for (a, (&ca, mats)) in c.iter().zip(&self.materials).enumerate() {
                 for (side, layer) in [0, self.dims[a] - 1].into_iter().enumerate() {
-                    if let Some(m) = self.materials[a][side] {
-                        if c[a] == layer {
+                    if let Some(m) = mats[side] {
+                        if ca == layer {
                             *flag = m + 1;
                             break 'axes;
                         }

@@ -122,3 +122,82 @@ impl Scene {
         s
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SCENE: &str = r#"
+[domain]
+size_m = [8e-6, 6e-6, 4e-6]
+dx_m = 1e-6
+[fluid]
+surface_tension_n_m = 0.05
+[fluid.water]
+density_kg_m3 = 1000.0
+kinematic_viscosity_m2_s = 1e-5
+[fluid.air]
+density_kg_m3 = 50.0
+kinematic_viscosity_m2_s = 2e-5
+[boundary]
+y_min = { wall = { contact_angle_deg = 30 } }
+y_max = { wall = {} }
+[body_force]
+acceleration_m_s2 = [0, 0, -10]
+force_density_n_m3 = [1e6, 0, 0]
+[[water]]
+shape = "slab"
+axis = "z"
+min_m = 0.0
+max_m = 2e-6
+kind = "drop"
+[[water]]
+shape = "sphere"
+centre_m = [4e-6, 3e-6, 1e-6]
+radius_m = 1e-6
+kind = "bubble"
+[output]
+end_time_s = 1e-6
+every_s = 2.5e-7
+"#;
+
+    #[test]
+    fn derived_lattice_numbers() {
+        let s = Scene::from_toml_str(SCENE).expect("scene");
+        let (dx, nu) = (1e-6, 1e-5);
+        // Default tau_water 0.8: dt = 0.1 dx^2 / nu.
+        let dt = 0.1 * dx * dx / nu;
+        assert!((s.units.dt_s - dt).abs() < 1e-12 * dt);
+        assert!((s.params.tau_l - 0.8).abs() < 1e-12);
+        assert!((s.params.tau_g - (0.5 + 3.0 * 2e-5 * dt / (dx * dx))).abs() < 1e-12);
+        assert!((s.params.rho_g - 0.05).abs() < 1e-15);
+        assert!((s.params.sigma - 0.05 * dt * dt / (1000.0 * dx * dx * dx)).abs() < 1e-15);
+        assert!((s.params.accel[2] + 10.0 * dt * dt / dx).abs() < 1e-18);
+        assert!((s.params.force_density[0] - 1e6 * dt * dt / (1000.0 * dx)).abs() < 1e-18);
+        // Default contact angle 90 deg for `wall = {}`.
+        assert_eq!(s.params.contact_angles.len(), 2);
+        assert!((s.params.contact_angles[0] - 30f64.to_radians()).abs() < 1e-15);
+        assert!((s.params.contact_angles[1] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        assert_eq!(s.numbers.dims, [8, 8, 4]);
+        assert_eq!(s.numbers.fluid_nodes, 8 * 6 * 4);
+        assert_eq!(s.steps(), 100);
+        assert_eq!(s.numbers.history_every_steps, 25);
+        assert!(s.numbers.density_ratio == 20.0);
+    }
+
+    #[test]
+    fn setup_has_walls_and_shapes() {
+        let s = Scene::from_toml_str(SCENE).expect("scene");
+        let setup = s.setup();
+        let d = setup.dims;
+        assert_eq!(setup.flags[d.index(3, 0, 0)], 1);
+        assert_eq!(setup.flags[d.index(3, 7, 0)], 2);
+        assert_eq!(setup.fluid_count(), 8 * 6 * 4);
+        // Slab of water for z in [0, 2] um: node z = 0 (0.5 um) is water, z = 3 (3.5 um) air.
+        assert!(setup.phi[d.index(0, 3, 0)] > 0.5);
+        assert!(setup.phi[d.index(0, 3, 3)] < 0.5);
+        // The bubble carves air at its centre (node centre 4.5, 3.5 - 1 wall, 0.5 um: inside).
+        assert!(setup.phi[d.index(4, 3, 0)] < 0.5);
+        assert!(setup.phi.iter().all(|p| (0.0..=1.0).contains(p)));
+    }
+}

@@ -1,6 +1,9 @@
 //! Checks on the raw inputs and the lattice numbers derived from them, all done before any
 //! memory is allocated. Each failure names the key to change and the allowed range.
 
+// `!(v > lo && v <= hi)` is deliberate throughout: it also rejects NaN, which TOML allows.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 use super::error::SceneError;
 use super::schema::{Face, SceneFile, Shape, DEFAULT_TAU_WATER, FACE_NAMES};
 use crate::lattice::{Lattice, LatticeKind};
