@@ -1,0 +1,193 @@
+//! Shared builders and measurement helpers for the physics validation tests
+//! (`tests/validation_*.rs`, documented in docs/validation.md).
+//!
+//! Every test builds its solver through `solver()`, i.e. `Backend::from_env()`: the GPU
+//! backend by default, the f64 CPU reference with `LBM_BACKEND=cpu`. When the environment
+//! variable `LBM_VALIDATION_OUT` names a folder, tests also write their measured numbers
+//! there as CSV files (`scripts/plot_validation.py` plots them).
+#![allow(dead_code)]
+
+use lbm_server::grid::{profile, Dims, Flag, Setup, FLUID};
+use lbm_server::lattice::LatticeKind;
+use lbm_server::physics::params::{Collision, LatticeParams, ViscosityBlend};
+use lbm_server::solver::{make_solver, Backend, Fields, Solver};
+use std::io::Write;
+use std::time::Instant;
+
+/// Lattice speed of sound squared of the hydrodynamic lattice (D3Q19).
+pub const CS2: f64 = 1.0 / 3.0;
+
+/// Baseline parameters used by the validation tests unless a test says otherwise:
+/// D3Q19 hydrodynamics, D3Q7 phase field, BGK, W = 4, M = 0.05, gamma = 0.01,
+/// tau = 0.8 in both phases, water density 1 and air density `1 / rho_ratio`.
+pub fn params(rho_ratio: f64) -> LatticeParams {
+    LatticeParams {
+        lattice_g: LatticeKind::D3Q19,
+        lattice_h: LatticeKind::D3Q7,
+        collision: Collision::Bgk,
+        blend: ViscosityBlend::LinearTau,
+        rho_l: 1.0,
+        rho_g: 1.0 / rho_ratio,
+        tau_l: 0.8,
+        tau_g: 0.8,
+        mobility: 0.05,
+        width: 4.0,
+        sigma: 0.01,
+        accel: [0.0; 3],
+        force_density: [0.0; 3],
+        contact_angles: vec![],
+    }
+}
+
+/// The backend the suite runs on (`LBM_BACKEND=cpu|gpu`, default gpu).
+pub fn backend() -> Backend {
+    Backend::from_env()
+}
+
+/// Build a solver for `setup` on `Backend::from_env()`; panics with the reason if the
+/// backend cannot be built (a validation test cannot do anything useful without one).
+pub fn solver(setup: &Setup) -> Box<dyn Solver> {
+    let s = make_solver(setup, backend()).unwrap_or_else(|e| panic!("cannot build the {:?} solver: {e:#}", backend()));
+    println!("[backend {} | {}x{}x{} nodes]", s.backend(), setup.dims.nx, setup.dims.ny, setup.dims.nz);
+    s
+}
+
+/// Laplace pressure jump of a drop (water inside, `water_inside`) or a bubble, used to
+/// initialise the pressure: p = p_air + phi dp_water, p* = p / (rho(phi) cs2).
+fn pstar_from_pressure(p: &LatticeParams, phi: f64, pressure: f64) -> f64 {
+    pressure / (p.density(phi) * CS2)
+}
+
+/// A sphere of radius `r` centred at `c` (node coordinates, periodic box): a water drop
+/// (`water_inside`) or an air bubble, with the equilibrium tanh profile and the Laplace
+/// pressure `p_in - p_out = 2 gamma / r` already in place, so that the run starts without
+/// the acoustic transient of a pressure jump built from nothing.
+pub fn sphere_setup(dims: Dims, p: LatticeParams, c: [f64; 3], r: f64, water_inside: bool) -> Setup {
+    let n = dims.count();
+    let mut phi = vec![0.0; n];
+    let mut pstar = vec![0.0; n];
+    let dp = 2.0 * p.sigma / r;
+    for k in 0..n {
+        let x = dims.coords(k);
+        let d = (0..3).map(|a| (x[a] as f64 - c[a]).powi(2)).sum::<f64>().sqrt();
+        // Water fraction, and the pressure that goes with it (water pressure minus air).
+        let f = profile(r - d, p.width);
+        phi[k] = if water_inside { f } else { 1.0 - f };
+        let pressure = if water_inside { dp * f } else { -dp * (1.0 - f) };
+        pstar[k] = pstar_from_pressure(&p, phi[k], pressure);
+    }
+    let mut s = Setup::new(dims, p, phi);
+    s.pstar = pstar;
+    s
+}
+
+/// Mark every node of z-layer `z` as solid material `mat` (flag `mat + 1`).
+pub fn solid_layer(setup: &mut Setup, z: usize, mat: u32) {
+    let d = setup.dims;
+    for y in 0..d.ny {
+        for x in 0..d.nx {
+            let k = d.index(x, y, z);
+            setup.flags[k] = mat + 1 as Flag;
+            setup.phi[k] = 0.0;
+        }
+    }
+}
+
+pub fn is_fluid(f: &Fields, k: usize) -> bool {
+    f.flags[k] == FLUID
+}
+
+/// Positions (in node units along the line, fractional) where `v` crosses `level`,
+/// by linear interpolation between neighbouring samples (not wrapping around).
+/// Near phi = 1/2 the tanh profile is at its inflection point, so linear interpolation is
+/// accurate to O(dx^3) there.
+pub fn crossings(v: &[f64], level: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    for i in 0..v.len().saturating_sub(1) {
+        let (a, b) = (v[i] - level, v[i + 1] - level);
+        if a == 0.0 {
+            out.push(i as f64);
+        } else if a * b < 0.0 {
+            out.push(i as f64 + a / (a - b));
+        }
+    }
+    out
+}
+
+/// phi along the line through (y, z) in x, over all nx nodes.
+pub fn line_x(f: &Fields, y: usize, z: usize) -> Vec<f64> {
+    (0..f.dims.nx).map(|x| f.phi[f.dims.index(x, y, z)]).collect()
+}
+pub fn line_y(f: &Fields, x: usize, z: usize) -> Vec<f64> {
+    (0..f.dims.ny).map(|y| f.phi[f.dims.index(x, y, z)]).collect()
+}
+pub fn line_z(f: &Fields, x: usize, y: usize) -> Vec<f64> {
+    (0..f.dims.nz).map(|z| f.phi[f.dims.index(x, y, z)]).collect()
+}
+
+/// Radius of the phi = 1/2 surface of a sphere centred on node `c`: the mean of the six
+/// half-axis distances from `c` to the interpolated crossings along the grid lines through
+/// `c` (x, y and z lines). Panics if a line does not cross exactly twice.
+pub fn sphere_radius_half(f: &Fields, c: [usize; 3]) -> f64 {
+    let mut sum = 0.0;
+    for (line, ca) in [(line_x(f, c[1], c[2]), c[0]), (line_y(f, c[0], c[2]), c[1]), (line_z(f, c[0], c[1]), c[2])] {
+        let x = crossings(&line, 0.5);
+        assert_eq!(x.len(), 2, "the phi = 1/2 surface should cross each axis twice: {x:?}");
+        sum += (ca as f64 - x[0]) + (x[1] - ca as f64);
+    }
+    sum / 6.0
+}
+
+/// Sum of phi over fluid nodes (f64, on the host).
+pub fn water_sum(f: &Fields) -> f64 {
+    (0..f.dims.count()).filter(|&k| is_fluid(f, k)).map(|k| f.phi[k]).sum()
+}
+
+/// Largest |u| over fluid nodes.
+pub fn max_speed(f: &Fields) -> f64 {
+    (0..f.dims.count())
+        .filter(|&k| is_fluid(f, k))
+        .map(|k| f.velocity[k].iter().map(|c| c * c).sum::<f64>().sqrt())
+        .fold(0.0, f64::max)
+}
+
+/// Folder for CSV output when `LBM_VALIDATION_OUT` is set (created if missing).
+pub fn out_dir() -> Option<std::path::PathBuf> {
+    let d = std::env::var_os("LBM_VALIDATION_OUT")?;
+    let d = std::path::PathBuf::from(d);
+    std::fs::create_dir_all(&d).ok()?;
+    Some(d)
+}
+
+/// Write a CSV file `name` (header line, then rows) under `LBM_VALIDATION_OUT`, if set.
+pub fn write_csv(name: &str, header: &str, rows: &[Vec<f64>]) {
+    let Some(d) = out_dir() else { return };
+    let path = d.join(name);
+    let mut s = String::new();
+    s.push_str(header);
+    s.push('\n');
+    for r in rows {
+        let line: Vec<String> = r.iter().map(|v| format!("{v:.9e}")).collect();
+        s.push_str(&line.join(","));
+        s.push('\n');
+    }
+    let mut file = std::fs::File::create(&path).unwrap_or_else(|e| panic!("cannot write {}: {e}", path.display()));
+    file.write_all(s.as_bytes()).expect("write csv");
+    println!("[wrote {}]", path.display());
+}
+
+/// Wall-clock timer for the printed run times.
+pub struct Timer(Instant, &'static str);
+impl Timer {
+    pub fn start(name: &'static str) -> Self {
+        Timer(Instant::now(), name)
+    }
+    pub fn secs(&self) -> f64 {
+        self.0.elapsed().as_secs_f64()
+    }
+}
+impl Drop for Timer {
+    fn drop(&mut self) {
+        println!("[{}: {:.1} s on {:?}]", self.1, self.secs(), backend());
+    }
+}
