@@ -135,6 +135,28 @@ pub fn run_scene(scene: &Scene, out_dir: &Path, backend: Backend, options: &RunO
     let solver = make_solver(&setup, backend)
         .map_err(|e| RunError::Solver { during: "building the solver", step: 0, source: e.into() })?;
     drop(setup);
+    run_solver(scene, out_dir, solver, started, options)
+}
+
+/// `run_scene` with a solver the caller built from `scene.setup()` (a custom backend, or a
+/// wrapper that injects faults to test the guards).
+pub fn run_with_solver(
+    scene: &Scene,
+    out_dir: &Path,
+    solver: Box<dyn Solver>,
+    options: &RunOptions,
+) -> Result<RunSummary, RunError> {
+    std::fs::create_dir_all(out_dir).map_err(io_err(out_dir))?;
+    run_solver(scene, out_dir, solver, Instant::now(), options)
+}
+
+fn run_solver(
+    scene: &Scene,
+    out_dir: &Path,
+    solver: Box<dyn Solver>,
+    started: Instant,
+    options: &RunOptions,
+) -> Result<RunSummary, RunError> {
     let mut run = Runner::new(scene, out_dir, solver, started, options)?;
     let result = run.go();
     run.progress.finish_and_clear();

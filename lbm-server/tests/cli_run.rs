@@ -4,9 +4,9 @@
 //! the GPU backend is not built).
 
 use lbm_server::output::vtk::{read_vti, VtiData};
-use lbm_server::run::{run_scene, Guard, RunError, RunOptions};
+use lbm_server::run::{run_scene, run_with_solver, Guard, RunError, RunOptions};
 use lbm_server::scene::Scene;
-use lbm_server::solver::Backend;
+use lbm_server::solver::{make_solver, Backend, Diagnostics, Fields, Solver};
 
 /// 12 x 12 x 10 fluid nodes between two walls (12^3 grid), a drop on the wetting floor.
 const TINY: &str = r#"
@@ -146,4 +146,79 @@ fn binary_check_and_bad_scene_exit_codes() {
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("bad.toml") && stderr.contains("numerics.tau_water") && stderr.contains("(0.5, 10]"), "{stderr}");
+}
+
+/// A real solver whose diagnostics turn bad from step `from` on, to drive the guards that a
+/// healthy scene never trips.
+struct Faulty {
+    inner: Box<dyn Solver>,
+    from: u64,
+    fault: fn(&mut Diagnostics),
+}
+
+impl Solver for Faulty {
+    fn advance(&mut self, n: u64) -> anyhow::Result<()> {
+        self.inner.advance(n)
+    }
+    fn step_count(&self) -> u64 {
+        self.inner.step_count()
+    }
+    fn fields(&mut self) -> anyhow::Result<Fields> {
+        self.inner.fields()
+    }
+    fn diagnostics(&mut self) -> anyhow::Result<Diagnostics> {
+        let mut d = self.inner.diagnostics()?;
+        if d.step >= self.from {
+            (self.fault)(&mut d);
+        }
+        Ok(d)
+    }
+    fn backend(&self) -> String {
+        format!("faulty {}", self.inner.backend())
+    }
+    fn save_snapshot(&mut self) -> anyhow::Result<()> {
+        self.inner.save_snapshot()
+    }
+    fn restore_snapshot(&mut self) -> anyhow::Result<bool> {
+        self.inner.restore_snapshot()
+    }
+}
+
+fn run_faulty(fault: fn(&mut Diagnostics)) -> (tempfile::TempDir, Box<lbm_server::run::GuardFailure>, String) {
+    let scene = Scene::from_toml_str(&TINY.replace("check_every_steps = 20", "check_every_steps = 10")).expect("scene");
+    let inner = make_solver(&scene.setup(), Backend::from_env()).expect("solver");
+    let solver = Box::new(Faulty { inner, from: 20, fault });
+    let dir = tempfile::tempdir().expect("tempdir");
+    let err = run_with_solver(&scene, dir.path(), solver, &quiet()).expect_err("guard must trip");
+    let msg = err.to_string();
+    match err {
+        RunError::Guard(f) => (dir, f, msg),
+        other => panic!("not a guard failure: {other}"),
+    }
+}
+
+#[test]
+fn non_finite_guard_names_step_and_node() {
+    let (dir, f, msg) = run_faulty(|d| {
+        d.nonfinite = 3;
+        // Node (5, 6, 7) of the 12^3 grid.
+        d.first_nonfinite = Some(5 + 12 * (6 + 12 * 7));
+    });
+    assert_eq!(f.guard, Guard::NonFinite);
+    assert_eq!((f.step, f.node, f.count), (20, Some([5, 6, 7]), 3));
+    assert!(msg.contains("step 20") && msg.contains("node (5, 6, 7)") && msg.contains("3 nodes"), "{msg}");
+    assert_eq!(f.last_good_step, Some(10));
+    assert!(dir.path().join("last_good_step10.vti").is_file(), "{msg}");
+    let summary = std::fs::read_to_string(dir.path().join("summary.json")).expect("summary");
+    assert!(summary.contains("\"non_finite\""), "{summary}");
+}
+
+#[test]
+fn mass_drift_guard_names_step_drift_and_bound() {
+    let (dir, f, msg) = run_faulty(|d| d.water_volume *= 1.01);
+    assert_eq!(f.guard, Guard::MassDrift);
+    assert_eq!(f.step, 20);
+    assert!((f.value - 0.01).abs() < 1e-4, "{msg}");
+    assert!(msg.contains("step 20") && msg.contains("guards.max_mass_drift = 1e-3") && msg.contains("1.00"), "{msg}");
+    assert!(dir.path().join("last_good_step10.vti").is_file(), "{msg}");
 }
