@@ -34,17 +34,17 @@ fn vec3f(v: [f64; 3]) -> String {
 
 fn table_e(name: &str, l: &Lattice) -> String {
     let items: Vec<String> = l.e.iter().map(|e| format!("vec3<i32>({}, {}, {})", e[0], e[1], e[2])).collect();
-    format!("const {name} = array<vec3<i32>, {}>({});\n", l.q(), items.join(", "))
+    format!("var<private> {name}: array<vec3<i32>, {q}> = array<vec3<i32>, {q}>({});\n", items.join(", "), q = l.q())
 }
 
 fn table_f(name: &str, v: &[f64]) -> String {
     let items: Vec<String> = v.iter().map(|&x| f(x)).collect();
-    format!("const {name} = array<f32, {}>({});\n", v.len(), items.join(", "))
+    format!("var<private> {name}: array<f32, {q}> = array<f32, {q}>({});\n", items.join(", "), q = v.len())
 }
 
 fn table_u(name: &str, v: &[usize]) -> String {
     let items: Vec<String> = v.iter().map(|x| format!("{x}u")).collect();
-    format!("const {name} = array<u32, {}>({});\n", v.len(), items.join(", "))
+    format!("var<private> {name}: array<u32, {q}> = array<u32, {q}>({});\n", items.join(", "), q = v.len())
 }
 
 /// Direction index in `lg` of each direction of `lh` (h's neighbours come from g's table).
