@@ -26,6 +26,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for a in adapters() {
         println!("  {a}");
     }
+    match lbm_server::gpu::shared_context() {
+        Ok(ctx) => println!("chosen backend: gpu on {} (LBM_ADAPTER=<name> picks another; --backend cpu runs the f64 reference)", ctx.report.name),
+        Err(e) => println!("chosen backend: none usable ({e}); --backend cpu runs the f64 reference"),
+    }
     if let Some(path) = &args.scene {
         let scene = super::load_scene(path)?;
         println!("scene {}:", path.display());

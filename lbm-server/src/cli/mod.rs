@@ -1,6 +1,7 @@
 //! Subcommands. Each lives in its own file with an `Args` struct and a `run(args)`; adding
-//! one (e.g. `bench`) is a new file, a variant in `Command` and a line in `dispatch`.
+//! one is a new file, a variant in `Command` and a line in `dispatch`.
 
+pub mod bench;
 pub mod check;
 pub mod info;
 pub mod run;
@@ -22,6 +23,8 @@ pub enum Command {
     Run(run::Args),
     /// Validate a scene file and print its derived lattice numbers and memory need.
     Check(check::Args),
+    /// Throughput (MLUPS) per grid size and lattice, against the memory-bandwidth roofline.
+    Bench(bench::Args),
 }
 
 pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
@@ -29,6 +32,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Info(a) => info::run(a),
         Command::Run(a) => run::run(a),
         Command::Check(a) => check::run(a),
+        Command::Bench(a) => bench::run(a),
     }
 }
 

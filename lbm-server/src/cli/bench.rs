@@ -1,0 +1,59 @@
+//! `lbm-server bench`: MLUPS per grid size and lattice choice, bytes moved per node and
+//! the fraction of the measured memory-bandwidth roofline.
+
+use lbm_server::lattice::LatticeKind;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Cube edge lengths in nodes (default: 32,64,96 on a CPU adapter, 64,128,256 on a GPU).
+    #[arg(long, value_delimiter = ',')]
+    pub sizes: Vec<usize>,
+    /// Lattice pairs as G/H, e.g. D3Q19/D3Q7 (default: D3Q19/D3Q7,D3Q27/D3Q7,D3Q19/D3Q19).
+    #[arg(long, value_delimiter = ',')]
+    pub lattices: Vec<String>,
+    /// Timed steps per case (after a warm-up of a fifth of that).
+    #[arg(long, default_value_t = 200)]
+    pub steps: u64,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_kind(s: &str) -> anyhow::Result<LatticeKind> {
+    Ok(match s.trim().to_uppercase().as_str() {
+        "D3Q7" => LatticeKind::D3Q7,
+        "D3Q15" => LatticeKind::D3Q15,
+        "D3Q19" => LatticeKind::D3Q19,
+        "D3Q27" => LatticeKind::D3Q27,
+        other => anyhow::bail!("--lattices: unknown lattice {other:?} (allowed: D3Q7, D3Q15, D3Q19, D3Q27)"),
+    })
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let ctx = lbm_server::gpu::shared_context()?;
+    let sizes = if !args.sizes.is_empty() {
+        args.sizes.clone()
+    } else if ctx.report.device_type == "Cpu" {
+        vec![32, 64, 96]
+    } else {
+        vec![64, 128, 256]
+    };
+    let names = if args.lattices.is_empty() {
+        vec!["D3Q19/D3Q7".to_string(), "D3Q27/D3Q7".to_string(), "D3Q19/D3Q19".to_string()]
+    } else {
+        args.lattices.clone()
+    };
+    let mut pairs = Vec::new();
+    for n in &names {
+        let (g, h) = n.split_once('/').ok_or_else(|| anyhow::anyhow!("--lattices: {n:?} is not of the form G/H (e.g. D3Q19/D3Q7)"))?;
+        pairs.push((parse_kind(g)?, parse_kind(h)?));
+    }
+    anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
+    let report = lbm_server::bench::run_bench(&sizes, &pairs, args.steps)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print!("{report}");
+    }
+    Ok(())
+}
