@@ -14,6 +14,12 @@ use std::fmt::Write;
 /// Threads per workgroup of the per-node kernels.
 pub const WORKGROUP: u32 = 128;
 
+/// Phase-field populations are stored as i32 fixed point, value = raw / 2^30 (range +-2,
+/// resolution 9.3e-10). Streaming moves integers and the collision gives the rest
+/// population the integer remainder, so sum(phi) is conserved bit for bit; f32 storage
+/// drifted by 3e-6 in 10,000 steps from rounding alone.
+pub const H_SCALE: f64 = (1u64 << 30) as f64;
+
 pub const COMMON: &str = include_str!("shaders/common.wgsl");
 pub const PHASE: &str = include_str!("shaders/phase.wgsl");
 pub const COLLIDE: &str = include_str!("shaders/collide.wgsl");
@@ -56,12 +62,12 @@ pub fn h_to_g(lg: &Lattice, lh: &Lattice) -> Option<Vec<usize>> {
 /// then h chunks, then g chunks.
 pub const FIRST_POP_BINDING: u32 = 6;
 
-fn accessors(name: &str, q: usize, per: usize, chunks: usize, first_binding: u32) -> String {
+fn accessors(name: &str, ty: &str, q: usize, per: usize, chunks: usize, first_binding: u32) -> String {
     let mut s = String::new();
     for c in 0..chunks {
-        let _ = writeln!(s, "@group(0) @binding({}) var<storage, read_write> {name}{c}: array<f32>;", first_binding + c as u32);
+        let _ = writeln!(s, "@group(0) @binding({}) var<storage, read_write> {name}{c}: array<{ty}>;", first_binding + c as u32);
     }
-    let _ = writeln!(s, "fn {name}_ld(i: u32, n: u32) -> f32 {{");
+    let _ = writeln!(s, "fn {name}_ld(i: u32, n: u32) -> {ty} {{");
     for c in 0..chunks {
         let lo = c * per;
         let hi = ((c + 1) * per).min(q);
@@ -72,7 +78,7 @@ fn accessors(name: &str, q: usize, per: usize, chunks: usize, first_binding: u32
         }
     }
     let _ = writeln!(s, "}}");
-    let _ = writeln!(s, "fn {name}_st(i: u32, n: u32, v: f32) {{");
+    let _ = writeln!(s, "fn {name}_st(i: u32, n: u32, v: {ty}) {{");
     for c in 0..chunks {
         let lo = c * per;
         let hi = ((c + 1) * per).min(q);
@@ -128,8 +134,10 @@ pub fn prelude(dims: Dims, p: &LatticeParams, plan: &MemoryPlan) -> String {
     s += "@group(0) @binding(3) var<storage, read> boundary: array<u32>;\n";
     s += "@group(0) @binding(4) var<storage, read_write> outbuf: array<f32>;\n";
     s += "@group(0) @binding(5) var<storage, read_write> partials: array<u32>;\n";
-    s += &accessors("h", plan.q_h, plan.h_per_chunk, plan.h_chunks, FIRST_POP_BINDING);
-    s += &accessors("g", plan.q_g, plan.g_per_chunk, plan.g_chunks, FIRST_POP_BINDING + plan.h_chunks as u32);
+    // h in fixed point (see H_SCALE), g in f32.
+    let _ = writeln!(s, "const H_SCALE: f32 = {};\nconst H_INV: f32 = {};", f(H_SCALE), f(1.0 / H_SCALE));
+    s += &accessors("h", "i32", plan.q_h, plan.h_per_chunk, plan.h_chunks, FIRST_POP_BINDING);
+    s += &accessors("g", "f32", plan.q_g, plan.g_per_chunk, plan.g_chunks, FIRST_POP_BINDING + plan.h_chunks as u32);
     s += "// ---- end of generated prelude ----\n";
     s
 }

@@ -156,28 +156,33 @@ impl GpuSolver {
             mapped_at_creation: false,
         });
         // Populations at equilibrium with the initial fields, chunk by chunk (natural layout,
-        // which is what the first, even, step reads).
+        // which is what the first, even, step reads): h in fixed point (prelude::H_SCALE),
+        // g in f32, both 4 bytes a value.
         let mut pops = Vec::new();
         for (lat, per, chunks, is_h) in [(&lh, plan.h_per_chunk, plan.h_chunks, true), (&lg, plan.g_per_chunk, plan.g_chunks, false)] {
             for c in 0..chunks {
                 let lo = c * per;
                 let hi = ((c + 1) * per).min(lat.q());
-                let mut data = vec![0f32; (hi - lo) * nn];
-                for i in lo..hi {
-                    let row = &mut data[(i - lo) * nn..(i - lo + 1) * nn];
-                    for (k, v) in row.iter_mut().enumerate() {
-                        if setup.flags[k] != FLUID {
-                            continue;
-                        }
-                        let u = setup.velocity[k];
-                        *v = if is_h {
-                            (setup.phi[k] * lat.gamma(i, u)) as f32
-                        } else {
-                            (lat.w[i] * setup.pstar[k] + lat.gamma(i, u) - lat.w[i]) as f32
-                        };
+                let value = |i: usize, k: usize| {
+                    if setup.flags[k] != FLUID {
+                        return 0.0;
                     }
-                }
-                pops.push(init(if is_h { "h" } else { "g" }, bytemuck::cast_slice(&data)));
+                    let u = setup.velocity[k];
+                    if is_h {
+                        setup.phi[k] * lat.gamma(i, u)
+                    } else {
+                        lat.w[i] * setup.pstar[k] + lat.gamma(i, u) - lat.w[i]
+                    }
+                };
+                let cells = (lo..hi).flat_map(|i| (0..nn).map(move |k| (i, k)));
+                let buf = if is_h {
+                    let raw: Vec<i32> = cells.map(|(i, k)| (value(i, k) * prelude::H_SCALE).round() as i32).collect();
+                    init("h", bytemuck::cast_slice(&raw))
+                } else {
+                    let data: Vec<f32> = cells.map(|(i, k)| value(i, k) as f32).collect();
+                    init("g", bytemuck::cast_slice(&data))
+                };
+                pops.push(buf);
             }
         }
 

@@ -12,9 +12,11 @@ fn collide(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     for (var i = 0u; i < QG; i++) {
         g[i] = g_read(i, n, &nbr);
     }
-    var h: array<f32, QH>;
+    var hraw: array<i32, QH>;
+    var hsum = 0i;
     for (var i = 0u; i < QH; i++) {
-        h[i] = h_read(i, n, &nbr);
+        hraw[i] = h_read(i, n, &nbr);
+        hsum += hraw[i];
     }
     let m = macros(n, &g, &nbr);
 
@@ -47,11 +49,18 @@ fn collide(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     if (gn > 1e-9) {
         nrm = m.grad / gn;
     }
+    // Moving directions are rounded to fixed point; the rest population takes the integer
+    // remainder, so the node's phase field is conserved exactly.
     let lam = 4.0 * m.phi * (1.0 - m.phi) / WIDTH;
-    for (var i = 0u; i < QH; i++) {
+    var moved = 0i;
+    for (var i = 1u; i < QH; i++) {
+        let hi = f32(hraw[i]) * H_INV;
         let heq = m.phi * gamma_h(i, m.u);
         let src = WTH[i] * dot(vec3<f32>(EH[i]), nrm) * lam;
-        let post = h[i] - OMEGA_PHI * (h[i] - heq) + (1.0 - 0.5 * OMEGA_PHI) * src;
-        h_write(i, n, &nbr, post);
+        let post = hi - OMEGA_PHI * (hi - heq) + (1.0 - 0.5 * OMEGA_PHI) * src;
+        let raw = i32(round(clamp(post, -1.9, 1.9) * H_SCALE));
+        moved += raw;
+        h_write(i, n, &nbr, raw);
     }
+    h_write(0u, n, &nbr, hsum - moved);
 }

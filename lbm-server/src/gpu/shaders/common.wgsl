@@ -50,7 +50,8 @@ fn g_write(i: u32, n: u32, nbr: ptr<function, array<u32, QG>>, v: f32) {
     }
 }
 
-fn h_read(i: u32, n: u32, nbr: ptr<function, array<u32, QG>>) -> f32 {
+// Phase-field populations are raw fixed-point integers (value = raw * H_INV).
+fn h_read(i: u32, n: u32, nbr: ptr<function, array<u32, QG>>) -> i32 {
     if (prm.parity == 0u) {
         return h_ld(i, n);
     }
@@ -61,7 +62,7 @@ fn h_read(i: u32, n: u32, nbr: ptr<function, array<u32, QG>>) -> f32 {
     return h_ld(i, n);
 }
 
-fn h_write(i: u32, n: u32, nbr: ptr<function, array<u32, QG>>, v: f32) {
+fn h_write(i: u32, n: u32, nbr: ptr<function, array<u32, QG>>, v: i32) {
     if (prm.parity == 0u) {
         h_st(OPPH[i], n, v);
         return;

@@ -7,7 +7,8 @@ fn phase(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     if (n >= NN || !is_fluid(n)) {
         return;
     }
-    var s = 0.0;
+    // Integer sum: exact, so phi is the same number the collision conserves.
+    var s = 0i;
     if (prm.parity == 0u) {
         for (var i = 0u; i < QH; i++) {
             s += h_ld(i, n);
@@ -23,7 +24,7 @@ fn phase(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
             }
         }
     }
-    phi[n] = s;
+    phi[n] = f32(s) * H_INV;
 }
 
 // Wetting ghost (physics::params::wetting_ghost): phi_s - phi_f = a phi_m (1 - phi_m),
