@@ -71,7 +71,7 @@ impl Default for Numerics {
             lattice_g: LatticeKind::D3Q19,
             lattice_h: LatticeKind::D3Q7,
             collision: Collision::Trt,
-            viscosity_blend: ViscosityBlend::LinearTau,
+            viscosity_blend: ViscosityBlend::InverseTau,
             interface_width_lu: 4.0,
             mobility_lu: 0.05,
             tau_water: None,
