@@ -12,6 +12,7 @@ pub mod gpu;
 pub mod grid;
 pub mod lattice;
 pub mod physics;
+pub mod reference;
 pub mod solver;
 pub mod output;
 pub mod run;
