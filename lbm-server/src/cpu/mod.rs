@@ -256,7 +256,7 @@ pub fn ghost_phi(s: usize, dims: Dims, flags: &[Flag], phi: &[f64], p: &LatticeP
     for i in 1..faces.q() {
         let m = dims.neighbour(s, faces.e[i]);
         if flags[m] == FLUID {
-            sum += wetting_ghost(phi[m], a);
+            sum += wetting_ghost(phi[m], a, 1.0);
             wsum += 1.0;
         }
     }
@@ -264,7 +264,7 @@ pub fn ghost_phi(s: usize, dims: Dims, flags: &[Flag], phi: &[f64], p: &LatticeP
         for i in 1..lg.q() {
             let m = dims.neighbour(s, lg.e[i]);
             if flags[m] == FLUID {
-                sum += lg.w[i] * wetting_ghost(phi[m], a);
+                sum += lg.w[i] * wetting_ghost(phi[m], a, 1.0);
                 wsum += lg.w[i];
             }
         }

@@ -27,9 +27,10 @@ fn phase(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     phi[n] = f32(s) * H_INV;
 }
 
-// Wetting ghost (physics::params::wetting_ghost): phi_s - phi_f = a phi_m (1 - phi_m),
-// phi_m = (phi_s + phi_f) / 2, a = (4/W) cos(theta), solved for phi_m.
-fn wetting_ghost(phi_f: f32, a: f32) -> f32 {
+// Wetting ghost (physics::params::wetting_ghost): phi_s - phi_f = a d phi_m (1 - phi_m),
+// phi_m = (phi_s + phi_f) / 2, a = (4/W) cos(theta), d the fluid-to-solid distance.
+fn wetting_ghost(phi_f: f32, a_in: f32, dist: f32) -> f32 {
+    let a = a_in * dist;
     if (abs(a) < 1e-12) {
         return phi_f;
     }
@@ -57,7 +58,7 @@ fn wetting(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     for (var i = 1u; i < 7u; i++) {
         let m = neighbour(c, EG[i]);
         if (is_fluid(m)) {
-            sum += wetting_ghost(phi[m], a);
+            sum += wetting_ghost(phi[m], a, 1.0);
             wsum += 1.0;
         }
     }
@@ -65,7 +66,7 @@ fn wetting(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
         for (var i = 7u; i < QG; i++) {
             let m = neighbour(c, EG[i]);
             if (is_fluid(m)) {
-                sum += WTG[i] * wetting_ghost(phi[m], a);
+                sum += WTG[i] * wetting_ghost(phi[m], a, 1.0);
                 wsum += WTG[i];
             }
         }
