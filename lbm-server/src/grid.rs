@@ -57,13 +57,26 @@ pub struct Setup {
     pub pstar: Vec<f64>,
     /// Initial velocity (lattice units).
     pub velocity: Vec<[f64; 3]>,
+    /// Spherical grains painted into `flags` (particles::paint), and per node the owning
+    /// grain index + 1 (0: fluid, wall or mask solid).
+    pub grains: Vec<crate::particles::Sphere>,
+    pub owner: Vec<u32>,
 }
 
 impl Setup {
     /// A fluid-only setup at rest with the given phase field.
     pub fn new(dims: Dims, params: LatticeParams, phi: Vec<f64>) -> Self {
         let n = dims.count();
-        Setup { dims, params, flags: vec![FLUID; n], phi, pstar: vec![0.0; n], velocity: vec![[0.0; 3]; n] }
+        Setup {
+            dims,
+            params,
+            flags: vec![FLUID; n],
+            phi,
+            pstar: vec![0.0; n],
+            velocity: vec![[0.0; 3]; n],
+            grains: Vec::new(),
+            owner: vec![0; n],
+        }
     }
 
     pub fn is_solid(&self, n: usize) -> bool {

@@ -11,6 +11,7 @@ pub mod cpu;
 pub mod gpu;
 pub mod grid;
 pub mod lattice;
+pub mod particles;
 pub mod physics;
 pub mod reference;
 pub mod solver;

@@ -4,7 +4,8 @@
 //! start from the same `Setup`; after hundreds of steps their fields must agree to f32
 //! round-off. The tolerance (2e-5 relative to the field scale, measured 2e-7..1.3e-6) is ~200 f32 ulps:
 //! round-off grows with the step count, a wrong index or coefficient gives O(1) errors.
-//! The setups cover walls with wetting, an inner solid block, body forces, density ratio 100,
+//! The setups cover walls with wetting, an inner solid block, a spherical grain with curved
+//! wetting, body forces, density ratio 100,
 //! both collision operators, all lattices, odd and even step counts (both AA parities), and
 //! populations split across several storage bindings.
 
@@ -116,6 +117,17 @@ fn d3q19_d3q7_bgk_agrees_even_steps() {
 #[test]
 fn d3q27_d3q15_agrees() {
     compare(&setup(LatticeKind::D3Q27, LatticeKind::D3Q15, Collision::Trt, ViscosityBlend::LinearDynamic), 121, u64::MAX);
+}
+
+#[test]
+fn grain_with_curved_wetting_agrees() {
+    // A spherical grain (its own contact angle, 30 deg) dipping into the top of the drop:
+    // exercises the true-normal probe and the fluid-only trilinear interpolation.
+    let mut s = setup(LatticeKind::D3Q19, LatticeKind::D3Q7, Collision::Trt, ViscosityBlend::InverseTau);
+    s.params.contact_angles.push(30f64.to_radians());
+    lbm_server::particles::paint(&mut s, &[lbm_server::particles::Sphere { centre: [7.3, 6.4, 8.1], radius: 2.6, material: 2 }]);
+    assert!(s.owner.iter().any(|&o| o == 1));
+    compare(&s, 151, u64::MAX);
 }
 
 #[test]

@@ -13,6 +13,7 @@
 
 use crate::grid::{Dims, Flag, Setup, FLUID};
 use crate::lattice::{Lattice, LatticeKind};
+use crate::particles::{wetting_probe, Sphere};
 use crate::physics::params::{trt_tau_minus, wetting_ghost, Collision, LatticeParams};
 use crate::solver::{Diagnostics, Fields, Solver};
 
@@ -23,6 +24,8 @@ pub struct CpuSolver {
     lh: Lattice,
     flags: Vec<Flag>,
     boundary: Vec<u32>,
+    grains: Vec<Sphere>,
+    owner: Vec<u32>,
     faces: Lattice,
     phi: Vec<f64>,
     h: Vec<f64>,
@@ -76,6 +79,8 @@ impl CpuSolver {
             lh,
             flags: setup.flags.clone(),
             boundary: setup.boundary_solids(),
+            grains: setup.grains.clone(),
+            owner: setup.owner.clone(),
             faces: Lattice::new(LatticeKind::D3Q7),
             phi,
             h_post: vec![0.0; h.len()],
@@ -99,7 +104,8 @@ impl CpuSolver {
         }
         for &s in &self.boundary {
             let s = s as usize;
-            self.phi[s] = ghost_phi(s, self.dims, &self.flags, &self.phi, &self.p, &self.faces, &self.lg);
+            let grain = self.owner[s].checked_sub(1).map(|g| &self.grains[g as usize]);
+            self.phi[s] = ghost_phi(s, self.dims, &self.flags, &self.phi, &self.p, &self.faces, &self.lg, grain);
         }
     }
 
@@ -245,13 +251,32 @@ fn stream(dims: Dims, flags: &[Flag], lat: &Lattice, post: &[f64], out: &mut [f6
     }
 }
 
-/// Ghost phi of boundary solid s: the wetting condition applied towards each fluid face
-/// neighbour and averaged; solids that touch fluid only along an edge or corner use the
+/// Ghost phi of boundary solid s. On a grain: the wetting condition along the true sphere
+/// normal, from phi interpolated (trilinear, fluid nodes only) at the probe point of
+/// `particles::wetting_probe`, so curved walls carry no staircase bias. Elsewhere (walls,
+/// masks), or where no fluid node surrounds the probe: the condition towards each fluid
+/// face neighbour, averaged; solids that touch fluid only along an edge or corner use the
 /// weighted fluid neighbours of the hydrodynamic stencil instead.
-pub fn ghost_phi(s: usize, dims: Dims, flags: &[Flag], phi: &[f64], p: &LatticeParams, faces: &Lattice, lg: &Lattice) -> f64 {
+#[allow(clippy::too_many_arguments)]
+pub fn ghost_phi(
+    s: usize,
+    dims: Dims,
+    flags: &[Flag],
+    phi: &[f64],
+    p: &LatticeParams,
+    faces: &Lattice,
+    lg: &Lattice,
+    grain: Option<&Sphere>,
+) -> f64 {
     let mat = (flags[s] - 1) as usize;
     let theta = p.contact_angles.get(mat).copied().unwrap_or(std::f64::consts::FRAC_PI_2);
     let a = 4.0 / p.width * theta.cos();
+    if let Some(sphere) = grain {
+        let (probe, dist) = wetting_probe(dims, s, sphere);
+        if let Some(phi_p) = interpolate_fluid(dims, flags, phi, probe) {
+            return wetting_ghost(phi_p, a, dist);
+        }
+    }
     let (mut sum, mut wsum) = (0.0, 0.0);
     for i in 1..faces.q() {
         let m = dims.neighbour(s, faces.e[i]);
@@ -274,6 +299,30 @@ pub fn ghost_phi(s: usize, dims: Dims, flags: &[Flag], phi: &[f64], p: &LatticeP
     } else {
         0.0
     }
+}
+
+/// Trilinear interpolation of phi at node coordinates x over the fluid corners of its cell
+/// (weights renormalised); None if the fluid corners carry less than 1 % of the weight.
+pub fn interpolate_fluid(dims: Dims, flags: &[Flag], phi: &[f64], x: [f64; 3]) -> Option<f64> {
+    let base = [x[0].floor(), x[1].floor(), x[2].floor()];
+    let t = [x[0] - base[0], x[1] - base[1], x[2] - base[2]];
+    let len = [dims.nx as i64, dims.ny as i64, dims.nz as i64];
+    let (mut acc, mut wsum) = (0.0, 0.0);
+    for corner in 0..8 {
+        let o = [corner & 1, (corner >> 1) & 1, (corner >> 2) & 1];
+        let mut w = 1.0;
+        let mut idx = [0usize; 3];
+        for a in 0..3 {
+            w *= if o[a] == 1 { t[a] } else { 1.0 - t[a] };
+            idx[a] = (base[a] as i64 + o[a] as i64).rem_euclid(len[a]) as usize;
+        }
+        let k = dims.index(idx[0], idx[1], idx[2]);
+        if flags[k] == FLUID {
+            acc += w * phi[k];
+            wsum += w;
+        }
+    }
+    (wsum > 0.01).then(|| acc / wsum)
 }
 
 fn add_scaled(a: [f64; 3], b: [f64; 3], s: f64) -> [f64; 3] {

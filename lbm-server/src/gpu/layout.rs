@@ -79,8 +79,8 @@ impl MemoryPlan {
         let h_per_chunk = per.min(q_h);
         let g_chunks = q_g.div_ceil(g_per_chunk);
         let h_chunks = q_h.div_ceil(h_per_chunk);
-        // flags, phi, boundary list, read-back slab, partials + population chunks
-        let storage_bindings = 5 + (g_chunks + h_chunks) as u32;
+        // flags, phi, boundary list, read-back slab, partials, grains + population chunks
+        let storage_bindings = 6 + (g_chunks + h_chunks) as u32;
         if storage_bindings > max_storage_buffers {
             return Err(PlanError::TooManyBindings { nodes, need: storage_bindings, limit: max_storage_buffers });
         }
@@ -88,7 +88,7 @@ impl MemoryPlan {
         let pops = one * (q_g + q_h) as u64;
         let device_bytes = pops
             + 2 * one
-            + 4 * boundary_nodes.max(1) as u64
+            + 8 * boundary_nodes.max(1) as u64
             + (slab_nodes * OUT_WORDS * 4) as u64
             + (MAX_REDUCE_GROUPS * PARTIAL_WORDS * 4) as u64;
         Ok(MemoryPlan {
@@ -136,7 +136,7 @@ mod tests {
         let p = MemoryPlan::new(Dims::new(32, 32, 32), LatticeKind::D3Q19, LatticeKind::D3Q7, 0, 128 << 20, 1 << 31, 8)
             .expect("plan");
         assert_eq!((p.g_chunks, p.h_chunks), (1, 1));
-        assert_eq!(p.storage_bindings, 7);
+        assert_eq!(p.storage_bindings, 8);
     }
 
     #[test]

@@ -58,9 +58,9 @@ pub fn h_to_g(lg: &Lattice, lh: &Lattice) -> Option<Vec<usize>> {
     lh.e.iter().map(|e| lg.e.iter().position(|d| d == e)).collect()
 }
 
-/// Binding numbers: 0 uniform, 1 flags, 2 phi, 3 boundary, 4 out slab, 5 partials,
-/// then h chunks, then g chunks.
-pub const FIRST_POP_BINDING: u32 = 6;
+/// Binding numbers: 0 uniform, 1 flags, 2 phi, 3 boundary (node, grain + 1), 4 out slab,
+/// 5 partials, 6 grains (centre, radius), then h chunks, then g chunks.
+pub const FIRST_POP_BINDING: u32 = 7;
 
 fn accessors(name: &str, ty: &str, q: usize, per: usize, chunks: usize, first_binding: u32) -> String {
     let mut s = String::new();
@@ -131,9 +131,10 @@ pub fn prelude(dims: Dims, p: &LatticeParams, plan: &MemoryPlan) -> String {
     s += "@group(0) @binding(0) var<uniform> prm: Params;\n";
     s += "@group(0) @binding(1) var<storage, read> flags: array<u32>;\n";
     s += "@group(0) @binding(2) var<storage, read_write> phi: array<f32>;\n";
-    s += "@group(0) @binding(3) var<storage, read> boundary: array<u32>;\n";
+    s += "@group(0) @binding(3) var<storage, read> boundary: array<vec2<u32>>;\n";
     s += "@group(0) @binding(4) var<storage, read_write> outbuf: array<f32>;\n";
     s += "@group(0) @binding(5) var<storage, read_write> partials: array<u32>;\n";
+    s += "@group(0) @binding(6) var<storage, read> grains: array<vec4<f32>>;\n";
     // h in fixed point (see H_SCALE), g in f32.
     let _ = writeln!(s, "const H_SCALE: f32 = {};\nconst H_INV: f32 = {};", f(H_SCALE), f(1.0 / H_SCALE));
     s += &accessors("h", "i32", plan.q_h, plan.h_per_chunk, plan.h_chunks, FIRST_POP_BINDING);

@@ -138,11 +138,18 @@ impl GpuSolver {
         let flags = init("flags", bytemuck::cast_slice(&setup.flags));
         let phi0: Vec<f32> = (0..nn).map(|k| if setup.flags[k] == FLUID { setup.phi[k] as f32 } else { 0.0 }).collect();
         let phi = init("phi", bytemuck::cast_slice(&phi0));
-        let mut blist: Vec<u32> = boundary.clone();
+        // Boundary solids as (node, owning grain + 1); the grains as (centre, radius).
+        let mut blist: Vec<[u32; 2]> = boundary.iter().map(|&s| [s, setup.owner[s as usize]]).collect();
         if blist.is_empty() {
-            blist.push(0);
+            blist.push([0, 0]);
         }
         let bbuf = init("boundary", bytemuck::cast_slice(&blist));
+        let mut glist: Vec<[f32; 4]> =
+            setup.grains.iter().map(|g| [g.centre[0] as f32, g.centre[1] as f32, g.centre[2] as f32, g.radius as f32]).collect();
+        if glist.is_empty() {
+            glist.push([0.0; 4]);
+        }
+        let gbuf = init("grains", bytemuck::cast_slice(&glist));
         let outbuf = dev.create_buffer(&wgpu::BufferDescriptor {
             label: Some("field slab"),
             size: (plan.slab_nodes * OUT_WORDS * 4) as u64,
@@ -199,6 +206,7 @@ impl GpuSolver {
             storage_entry(3, true),
             storage_entry(4, false),
             storage_entry(5, false),
+            storage_entry(6, true),
         ];
         for k in 0..pops.len() as u32 {
             entries.push(storage_entry(prelude::FIRST_POP_BINDING + k, false));
@@ -228,6 +236,7 @@ impl GpuSolver {
                 wgpu::BindGroupEntry { binding: 3, resource: bbuf.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 4, resource: outbuf.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 5, resource: partials.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 6, resource: gbuf.as_entire_binding() },
             ];
             for (k, b) in pops.iter().enumerate() {
                 e.push(wgpu::BindGroupEntry { binding: prelude::FIRST_POP_BINDING + k as u32, resource: b.as_entire_binding() });

@@ -40,18 +40,62 @@ fn wetting_ghost(phi_f: f32, a_in: f32, dist: f32) -> f32 {
     return 2.0 * phi_m - phi_f;
 }
 
-// One thread per boundary solid (cpu::ghost_phi): average of the ghost towards each fluid
-// face neighbour; solids touching fluid only along edges or corners use the weighted
-// fluid neighbours of the hydrodynamic stencil.
+fn wrap_any(b: i32, len: u32) -> u32 {
+    let l = i32(len);
+    return u32(((b % l) + l) % l);
+}
+
+// Trilinear phi at node coordinates x over the fluid corners of its cell (cpu::interpolate_fluid);
+// returns (value, fluid weight).
+fn interpolate_fluid(x: vec3<f32>) -> vec2<f32> {
+    let base = floor(x);
+    let t = x - base;
+    let b = vec3<i32>(base);
+    var acc = 0.0;
+    var wsum = 0.0;
+    for (var corner = 0u; corner < 8u; corner++) {
+        let o = vec3<u32>(corner & 1u, (corner >> 1u) & 1u, (corner >> 2u) & 1u);
+        let ofs = vec3<f32>(o);
+        let w3 = ofs * t + (1.0 - ofs) * (1.0 - t);
+        let w = w3.x * w3.y * w3.z;
+        let k = wrap_any(b.x + i32(o.x), NX) + NX * (wrap_any(b.y + i32(o.y), NY) + NY * wrap_any(b.z + i32(o.z), NZ));
+        if (is_fluid(k)) {
+            acc += w * phi[k];
+            wsum += w;
+        }
+    }
+    return vec2<f32>(acc, wsum);
+}
+
+// One thread per boundary solid (cpu::ghost_phi). On a grain: the wetting condition along
+// the true sphere normal from phi interpolated at the probe point (particles::wetting_probe).
+// Elsewhere: the average of the ghost towards each fluid face neighbour; solids touching
+// fluid only along edges or corners use the weighted fluid neighbours of the stencil.
 @compute @workgroup_size(WG)
 fn wetting(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let k = linear_id(gid, nwg);
     if (k >= prm.nboundary) {
         return;
     }
-    let s = boundary[k];
+    let entry = boundary[k];
+    let s = entry.x;
     let a = WET_A[min(flags[s] - 1u, NMAT - 1u)];
     let c = coords(s);
+    if (entry.y > 0u) {
+        let sp = grains[entry.y - 1u];
+        let len = vec3<f32>(f32(NX), f32(NY), f32(NZ));
+        let x = vec3<f32>(c);
+        var d = x - sp.xyz;
+        d = d - len * round(d / len);
+        let r = max(length(d), 1e-9);
+        let inside = max(sp.w - r, 0.0);
+        let dist = inside + max(inside, 0.5);
+        let ip = interpolate_fluid(x + d / r * dist);
+        if (ip.y > 0.01) {
+            phi[s] = wetting_ghost(ip.x / ip.y, a, dist);
+            return;
+        }
+    }
     var sum = 0.0;
     var wsum = 0.0;
     // Face directions are 1..6 in every velocity set.
