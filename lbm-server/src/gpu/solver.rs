@@ -282,7 +282,7 @@ impl GpuSolver {
                 msg: e.to_string(),
             });
         }
-        let _ = (u_even, u_odd);
+        // The bind groups keep the uniform buffers alive.
         Ok(GpuSolver {
             dims,
             flags: setup.flags.clone(),
@@ -386,19 +386,10 @@ impl Solver for GpuSolver {
             {
                 let mut pass = enc.begin_compute_pass(&Default::default());
                 for s in 0..batch {
-                    let group = &self.groups[((self.step + s) % 2) as usize];
-                    // phase + wetting of the state about to collide
-                    let (gx, gy) = (x, y);
-                    pass.set_bind_group(0, group, &[]);
-                    pass.set_pipeline(&self.pipes.phase);
-                    pass.dispatch_workgroups(gx, gy, 1);
-                    if self.nboundary > 0 {
-                        let (bx, by) = dispatch_dims(self.nboundary);
-                        pass.set_pipeline(&self.pipes.wetting);
-                        pass.dispatch_workgroups(bx, by, 1);
-                    }
+                    // phi of the state about to collide, then the collision itself
+                    self.encode_phase(&mut pass, &self.groups[((self.step + s) % 2) as usize]);
                     pass.set_pipeline(&self.pipes.collide);
-                    pass.dispatch_workgroups(gx, gy, 1);
+                    pass.dispatch_workgroups(x, y, 1);
                 }
             }
             self.ctx.queue.submit([enc.finish()]);
@@ -516,12 +507,11 @@ impl Solver for GpuSolver {
             let phi = mk(&self.phi);
             self.snapshot = Some((copies, phi, 0));
         }
-        if let Some((copies, phi, step)) = &self.snapshot {
+        if let Some((copies, phi, _)) = &self.snapshot {
             let mut from: Vec<&wgpu::Buffer> = self.pops.iter().collect();
             from.push(&self.phi);
             let mut to: Vec<&wgpu::Buffer> = copies.iter().collect();
             to.push(phi);
-            let _ = step;
             self.copy_all(&from, &to);
         }
         if let Some(s) = &mut self.snapshot {
