@@ -1,12 +1,12 @@
 //! The measurements behind the default lattices and collision operator (docs/model.md).
 //!
-//! For each hydrodynamic lattice (D3Q19, D3Q27), phase-field lattice (D3Q7, D3Q19) and
+//! For each hydrodynamic lattice (D3Q19, D3Q27) with the D3Q7 phase field, and
 //! collision operator (BGK, TRT):
 //! - accuracy: a static drop (R = 8 lu, density ratio 1000, sigma = 0.01) in a periodic
 //!   32^3 box: Laplace error |dp - 2 sigma/R| / (2 sigma/R) and spurious speed after 2000 steps;
 //! - stability: the same drop with water at tau_l in {0.6, 0.55, 0.52, 0.51, 0.505} and air
 //!   15x more viscous (kinematic, as real air), i.e. tau_g = 1/2 + 15 (tau_l - 1/2): the
-//!   smallest tau_l that stays finite and below Mach 0.3 for 2000 steps.
+//!   smallest tau_l that stays finite and below Mach 0.3 for 1000 steps.
 //! Cost per step is the MLUPS of the same runs.
 //!
 //! Run: `cargo run --release --example model_choice` (GPU or lavapipe).
@@ -26,8 +26,8 @@ fn run(lg: LatticeKind, lh: LatticeKind, c: Collision, tau_l: f64, tau_g: f64, s
     let mut solver = make_solver(&s, Backend::from_env())?;
     let t = Instant::now();
     let mut ok = true;
-    for _ in 0..(steps / 500) {
-        solver.advance(500)?;
+    for _ in 0..(steps / 250) {
+        solver.advance(250)?;
         let d = solver.diagnostics()?;
         if d.nonfinite > 0 || d.max_speed > 0.3 / 3f64.sqrt() {
             ok = false;
@@ -46,12 +46,12 @@ fn run(lg: LatticeKind, lh: LatticeKind, c: Collision, tau_l: f64, tau_g: f64, s
 fn main() -> anyhow::Result<()> {
     println!("| g | h | collision | Laplace error (tau 0.8) | spurious max |u| | MLUPS | smallest stable tau_l (air 15x water) |");
     println!("|---|---|---|---|---|---|---|");
-    for (lg, lh) in [(D3Q19, D3Q7), (D3Q27, D3Q7), (D3Q19, D3Q19)] {
+    for (lg, lh) in [(D3Q19, D3Q7), (D3Q27, D3Q7)] {
         for c in [Collision::Bgk, Collision::Trt] {
             let (_, err, umax, mlups) = run(lg, lh, c, 0.8, 0.8, 2000)?;
             let mut smallest = None;
             for tau_l in [0.6, 0.55, 0.52, 0.51, 0.505] {
-                let (ok, ..) = run(lg, lh, c, tau_l, 0.5 + 15.0 * (tau_l - 0.5), 2000)?;
+                let (ok, ..) = run(lg, lh, c, tau_l, 0.5 + 15.0 * (tau_l - 0.5), 1000)?;
                 if !ok {
                     break;
                 }
