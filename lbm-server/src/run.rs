@@ -131,6 +131,8 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
 pub fn run_scene(scene: &Scene, out_dir: &Path, backend: Backend, options: &RunOptions) -> Result<RunSummary, RunError> {
     std::fs::create_dir_all(out_dir).map_err(io_err(out_dir))?;
     let started = Instant::now();
+    crate::solver::check_capacity(scene.dims(), &scene.params, backend)
+        .map_err(|e| RunError::Solver { during: "checking memory", step: 0, source: e.into() })?;
     let setup = scene.setup();
     let solver = make_solver(&setup, backend)
         .map_err(|e| RunError::Solver { during: "building the solver", step: 0, source: e.into() })?;

@@ -130,6 +130,35 @@ impl Backend {
     }
 }
 
+/// Host bytes per node of a `grid::Setup` (phi, p*, velocity in f64, flag, owner).
+pub const SETUP_BYTES_PER_NODE: u64 = 8 + 8 + 24 + 4 + 4;
+
+/// Refuse a grid the machine cannot hold, before anything is allocated: the host arrays of
+/// the setup (and, for the CPU reference, its f64 populations), and on the GPU the adapter's
+/// binding, buffer and memory limits.
+pub fn check_capacity(dims: crate::grid::Dims, params: &crate::physics::params::LatticeParams, backend: Backend) -> anyhow::Result<()> {
+    let nodes = dims.count() as u64;
+    let (qg, qh) = (crate::lattice::Lattice::new(params.lattice_g).q() as u64, crate::lattice::Lattice::new(params.lattice_h).q() as u64);
+    let host = nodes * match backend {
+        Backend::Cpu => SETUP_BYTES_PER_NODE + 8 * (2 * (qg + qh) + 1),
+        Backend::Gpu => SETUP_BYTES_PER_NODE,
+    };
+    if let Some(avail) = crate::gpu::solver::host_available_bytes() {
+        let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+        anyhow::ensure!(
+            host <= avail,
+            "grid of {nodes} nodes needs {:.2} GiB of host memory to set up, {:.2} GiB are available; use a larger dx or a smaller domain",
+            gib(host),
+            gib(avail)
+        );
+    }
+    if backend == Backend::Gpu {
+        let ctx = crate::gpu::shared_context()?;
+        crate::gpu::GpuSolver::plan_grid(&ctx, dims, params.lattice_g, params.lattice_h)?;
+    }
+    Ok(())
+}
+
 /// Build a solver for `setup` on the chosen backend.
 pub fn make_solver(setup: &crate::grid::Setup, backend: Backend) -> anyhow::Result<Box<dyn Solver>> {
     match backend {

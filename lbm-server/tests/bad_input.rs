@@ -176,6 +176,20 @@ fn grid_too_large_and_memory_estimate() {
 }
 
 #[test]
+fn grid_beyond_the_machine_is_refused_before_allocation() {
+    // 12e-6 / 8e-9 = 1500 nodes a side: 3.4e9 nodes pass the index check but need ~160 GB of
+    // host memory for the setup alone; the run must refuse before allocating it.
+    let text = with("dx_m = 1e-6", "dx_m = 8e-9").replace("size_m = [12e-6, 12e-6, 10e-6]", "size_m = [12e-6, 12e-6, 12e-6]");
+    let scene = Scene::from_toml_str(&text).expect("valid scene, only too large");
+    let out = tempfile::tempdir().expect("tempdir");
+    let err = lbm_server::run::run_scene(&scene, out.path(), lbm_server::solver::Backend::from_env(), &Default::default())
+        .err()
+        .expect("must refuse");
+    let msg = format!("{:#}", anyhow::Error::from(err));
+    assert_names(&msg, &["checking memory", "nodes", "GiB of host memory", "larger dx"]);
+}
+
+#[test]
 fn unreadable_and_non_utf8_files() {
     let dir = tempfile::tempdir().expect("tempdir");
     let missing = dir.path().join("nope.toml");

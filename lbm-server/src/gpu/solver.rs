@@ -80,18 +80,41 @@ fn memory_budget(device_type: &str) -> Option<u64> {
         }
     }
     if device_type == "Cpu" {
-        let info = std::fs::read_to_string("/proc/meminfo").ok()?;
-        let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
-        let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-        return Some(kb * 1024);
+        return host_available_bytes();
     }
     None
+}
+
+/// The host's available memory (Linux /proc/meminfo), if known.
+pub fn host_available_bytes() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }
 
 impl GpuSolver {
     /// Plan memory for a setup on this context's adapter without allocating anything.
     pub fn plan(ctx: &GpuContext, setup: &Setup) -> Result<MemoryPlan, GpuError> {
         Self::plan_with_binding_limit(ctx, setup, u64::MAX)
+    }
+
+    /// The same check from the grid alone, before any host array of the setup exists.
+    pub fn plan_grid(ctx: &GpuContext, dims: Dims, lattice_g: crate::lattice::LatticeKind, lattice_h: crate::lattice::LatticeKind) -> Result<MemoryPlan, GpuError> {
+        let l = &ctx.limits;
+        let plan = MemoryPlan::new(
+            dims,
+            lattice_g,
+            lattice_h,
+            0,
+            l.max_storage_buffer_binding_size as u64,
+            l.max_buffer_size,
+            l.max_storage_buffers_per_shader_stage,
+        )?;
+        if let Some(b) = memory_budget(&ctx.report.device_type) {
+            plan.check_budget(b, false)?;
+        }
+        Ok(plan)
     }
 
     /// As `plan`, with bindings capped below the adapter's limit (tests use it to exercise
