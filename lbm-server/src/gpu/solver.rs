@@ -8,7 +8,7 @@ use super::context::{GpuContext, GpuError};
 use super::layout::{MemoryPlan, MAX_REDUCE_GROUPS, OUT_WORDS, PARTIAL_WORDS};
 use super::prelude::{self, WORKGROUP};
 use crate::grid::{Dims, Setup, FLUID};
-use crate::lattice::Lattice;
+use crate::lattice::{Lattice, LatticeKind};
 use crate::solver::{Diagnostics, Fields, Solver};
 use std::sync::Arc;
 use wgpu::util::DeviceExt;
@@ -85,6 +85,24 @@ fn memory_budget(device_type: &str) -> Option<u64> {
     None
 }
 
+/// The memory plan within the adapter's limits (bindings capped at `cap`) and budget.
+fn plan_for(ctx: &GpuContext, dims: Dims, lg: LatticeKind, lh: LatticeKind, boundary: usize, cap: u64) -> Result<MemoryPlan, GpuError> {
+    let l = &ctx.limits;
+    let plan = MemoryPlan::new(
+        dims,
+        lg,
+        lh,
+        boundary,
+        (l.max_storage_buffer_binding_size as u64).min(cap),
+        l.max_buffer_size,
+        l.max_storage_buffers_per_shader_stage,
+    )?;
+    if let Some(b) = memory_budget(&ctx.report.device_type) {
+        plan.check_budget(b, false)?;
+    }
+    Ok(plan)
+}
+
 /// The host's available memory (Linux /proc/meminfo), if known.
 pub fn host_available_bytes() -> Option<u64> {
     let info = std::fs::read_to_string("/proc/meminfo").ok()?;
@@ -100,40 +118,15 @@ impl GpuSolver {
     }
 
     /// The same check from the grid alone, before any host array of the setup exists.
-    pub fn plan_grid(ctx: &GpuContext, dims: Dims, lattice_g: crate::lattice::LatticeKind, lattice_h: crate::lattice::LatticeKind) -> Result<MemoryPlan, GpuError> {
-        let l = &ctx.limits;
-        let plan = MemoryPlan::new(
-            dims,
-            lattice_g,
-            lattice_h,
-            0,
-            l.max_storage_buffer_binding_size as u64,
-            l.max_buffer_size,
-            l.max_storage_buffers_per_shader_stage,
-        )?;
-        if let Some(b) = memory_budget(&ctx.report.device_type) {
-            plan.check_budget(b, false)?;
-        }
-        Ok(plan)
+    pub fn plan_grid(ctx: &GpuContext, dims: Dims, lattice_g: LatticeKind, lattice_h: LatticeKind) -> Result<MemoryPlan, GpuError> {
+        plan_for(ctx, dims, lattice_g, lattice_h, 0, u64::MAX)
     }
 
     /// As `plan`, with bindings capped below the adapter's limit (tests use it to exercise
     /// the chunked layout on small grids).
     pub fn plan_with_binding_limit(ctx: &GpuContext, setup: &Setup, cap: u64) -> Result<MemoryPlan, GpuError> {
-        let l = &ctx.limits;
-        let plan = MemoryPlan::new(
-            setup.dims,
-            setup.params.lattice_g,
-            setup.params.lattice_h,
-            setup.boundary_solids().len(),
-            (l.max_storage_buffer_binding_size as u64).min(cap),
-            l.max_buffer_size,
-            l.max_storage_buffers_per_shader_stage,
-        )?;
-        if let Some(b) = memory_budget(&ctx.report.device_type) {
-            plan.check_budget(b, false)?;
-        }
-        Ok(plan)
+        let p = &setup.params;
+        plan_for(ctx, setup.dims, p.lattice_g, p.lattice_h, setup.boundary_solids().len(), cap)
     }
 
     pub fn new(ctx: Arc<GpuContext>, setup: &Setup) -> Result<Self, GpuError> {
