@@ -15,6 +15,14 @@ pub struct Fields {
     pub velocity: Vec<[f64; 3]>,
 }
 
+impl Fields {
+    /// All-zero fields (what solid nodes report) for a grid and its flags.
+    pub fn zeroed(dims: Dims, flags: Vec<Flag>) -> Self {
+        let n = dims.count();
+        Fields { dims, flags, phi: vec![0.0; n], pressure: vec![0.0; n], velocity: vec![[0.0; 3]; n] }
+    }
+}
+
 /// Bulk thresholds: a node counts as bulk water (air) when phi > 1 - BULK (phi < BULK),
 /// i.e. more than ~2.3 lu from the phi = 1/2 surface for W = 4.
 pub const BULK: f64 = 0.01;

@@ -345,13 +345,7 @@ impl Solver for CpuSolver {
 
     fn fields(&mut self) -> anyhow::Result<Fields> {
         let n = self.dims.count();
-        let mut f = Fields {
-            dims: self.dims,
-            flags: self.flags.clone(),
-            phi: vec![0.0; n],
-            pressure: vec![0.0; n],
-            velocity: vec![[0.0; 3]; n],
-        };
+        let mut f = Fields::zeroed(self.dims, self.flags.clone());
         for k in 0..n {
             if self.flags[k] != FLUID {
                 continue;

@@ -139,11 +139,12 @@ impl GpuSolver {
         if prelude::h_to_g(&lg, &lh).is_none() {
             return Err(GpuError::Lattices { lg: lg.kind.name(), lh: lh.kind.name() });
         }
-        let plan = Self::plan_with_binding_limit(&ctx, setup, cap)?;
+        // The boundary list is a full pass over the grid: build it once, for plan and buffers.
+        let boundary = setup.boundary_solids();
+        let plan = plan_for(&ctx, setup.dims, lg.kind, lh.kind, boundary.len(), cap)?;
         let dev = &ctx.device;
         let dims = setup.dims;
         let nn = dims.count();
-        let boundary = setup.boundary_solids();
 
         let oom = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let val = dev.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -423,13 +424,7 @@ impl Solver for GpuSolver {
 
     fn fields(&mut self) -> anyhow::Result<Fields> {
         let nn = self.dims.count();
-        let mut f = Fields {
-            dims: self.dims,
-            flags: self.flags.clone(),
-            phi: vec![0.0; nn],
-            pressure: vec![0.0; nn],
-            velocity: vec![[0.0; 3]; nn],
-        };
+        let mut f = Fields::zeroed(self.dims, self.flags.clone());
         let slab = self.plan.slab_nodes;
         let mut offset = 0;
         while offset < nn {
