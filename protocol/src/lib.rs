@@ -1,8 +1,22 @@
 //! Wire protocol between a DEM code (YADE through `lbmdem`) and `lbm-server`.
 //!
-//! Only the version lives here for now: the grain-state and load types, the step header,
-//! the handshake and the iceoryx2 service names are defined by the bridge issue, and
-//! nothing in this crate pretends to implement them before then.
+//! - `wire`: the fixed-layout (`#[repr(C)]`, iceoryx2 `ZeroCopySend`) per-step types, SI.
+//! - `handshake`: the control messages that open and close a session (serde).
+//! - `codec`: their bytes (magic + version + bincode 2); the only module that knows bincode.
+//! - `names`: session ids and the iceoryx2 service and node names derived from them.
+//! - `transport`: both ends over iceoryx2, with event-driven waits, deadlines and dead-peer
+//!   detection.
+//!
+//! docs/protocol.md describes the same for implementers of another DEM code.
+
+pub mod codec;
+pub mod error;
+pub mod handshake;
+pub mod names;
+pub mod transport;
+pub mod wire;
+
+pub use error::ProtocolError;
 
 /// Protocol version; bumped on any change of a wire type's layout or meaning.
-pub const PROTOCOL_VERSION: u32 = 0;
+pub const PROTOCOL_VERSION: u32 = 1;
