@@ -18,4 +18,5 @@ pub mod solver;
 pub mod output;
 pub mod run;
 pub mod scene;
+pub mod server;
 pub mod units;

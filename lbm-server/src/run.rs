@@ -135,6 +135,45 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
     move |source| RunError::Io { path: path.to_path_buf(), source }
 }
 
+/// The run guards on one set of diagnostics: non-finite values, Mach number, and the drift
+/// of the conserved water from `initial_water` (skipped when that is 0). The first that
+/// trips, located where it applies; the standalone runner and the DEM server share them.
+pub fn check_guards(scene: &Scene, d: &Diagnostics, initial_water: f64) -> Option<GuardFailure> {
+    let g = &scene.file.guards;
+    let dims = scene.dims();
+    let located = |guard, node: Option<u64>, value, bound| {
+        let node = node.map(|k| dims.coords(k as usize));
+        GuardFailure {
+            guard,
+            step: d.step,
+            node,
+            position_m: node.map(|c| scene.geometry.position_m(c)),
+            value,
+            bound,
+            count: 0,
+            last_good_step: None,
+            last_good_vti: None,
+        }
+    };
+    if d.nonfinite > 0 {
+        let mut f = located(Guard::NonFinite, d.first_nonfinite, f64::NAN, 0.0);
+        f.count = d.nonfinite;
+        return Some(f);
+    }
+    let m = mach(d.max_speed);
+    if m > g.max_mach {
+        return Some(located(Guard::Mach, Some(d.max_speed_node), m, g.max_mach));
+    }
+    if initial_water > 0.0 {
+        // Water that moving grains covered or uncovered is accounted, not drift.
+        let drift = (d.conserved_water() / initial_water - 1.0).abs();
+        if drift.is_nan() || drift > g.max_mass_drift {
+            return Some(located(Guard::MassDrift, None, drift, g.max_mass_drift));
+        }
+    }
+    None
+}
+
 /// Run a validated scene to its end (or to the first failing guard), writing history.csv,
 /// VTK frames and summary.json into `out_dir` (created if missing).
 pub fn run_scene(scene: &Scene, out_dir: &Path, backend: Backend, options: &RunOptions) -> Result<RunSummary, RunError> {
@@ -337,39 +376,7 @@ impl<'a> Runner<'a> {
     }
 
     fn guards(&self, d: &Diagnostics) -> Option<GuardFailure> {
-        let g = &self.scene.file.guards;
-        let dims = self.scene.dims();
-        let located = |guard, node: Option<u64>, value, bound| {
-            let node = node.map(|k| dims.coords(k as usize));
-            GuardFailure {
-                guard,
-                step: d.step,
-                node,
-                position_m: node.map(|c| self.scene.geometry.position_m(c)),
-                value,
-                bound,
-                count: 0,
-                last_good_step: None,
-                last_good_vti: None,
-            }
-        };
-        if d.nonfinite > 0 {
-            let mut f = located(Guard::NonFinite, d.first_nonfinite, f64::NAN, 0.0);
-            f.count = d.nonfinite;
-            return Some(f);
-        }
-        let m = mach(d.max_speed);
-        if m > g.max_mach {
-            return Some(located(Guard::Mach, Some(d.max_speed_node), m, g.max_mach));
-        }
-        if self.initial_water > 0.0 {
-            // Water that moving grains covered or uncovered is accounted, not drift.
-            let drift = (d.conserved_water() / self.initial_water - 1.0).abs();
-            if drift.is_nan() || drift > g.max_mass_drift {
-                return Some(located(Guard::MassDrift, None, drift, g.max_mass_drift));
-            }
-        }
-        None
+        check_guards(self.scene, d, self.initial_water)
     }
 
     fn write_frame(&mut self, path: &Path, step: u64) -> Result<(), RunError> {

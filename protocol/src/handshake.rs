@@ -87,6 +87,9 @@ pub struct Hello {
     pub out_dir: Option<String>,
     /// DEM time at which the fluid starts (s).
     pub start_time_s: f64,
+    /// Where the lower corner of the scene's fluid box sits in the DEM frame (m): a DEM
+    /// position p is p - origin_m in the scene.
+    pub origin_m: [f64; 3],
     pub grains: Vec<GrainSpec>,
 }
 
@@ -103,6 +106,7 @@ impl Hello {
             scene_dir: None,
             out_dir: None,
             start_time_s: 0.0,
+            origin_m: [0.0; 3],
             grains,
         }
     }

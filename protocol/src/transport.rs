@@ -366,6 +366,23 @@ impl ServerLink {
         Ok(())
     }
 
+    /// After a refusal or an error reply: stay until the client has read it and said
+    /// goodbye, or has gone, or `deadline` passed. (iceoryx2 drops what a publisher sent
+    /// when the publisher goes away before the subscriber took it.)
+    pub fn linger(&mut self, deadline: Duration) {
+        let step_in = &self.step_in;
+        let r = self.common.wait("goodbye", Some(deadline), &mut no_hook, |c| {
+            while step_in.receive().map_err(|e| ipc("receiving a step", e))?.is_some() {}
+            match c.take_control::<ControlRequest>() {
+                Ok(Some(ControlRequest::Goodbye { .. })) => Ok(Some(())),
+                _ => Ok(None),
+            }
+        });
+        if r.is_ok() {
+            let _ = self.reply_control(&ControlReply::Bye);
+        }
+    }
+
     /// Whether the client's node is alive now.
     pub fn client_state(&self) -> Result<PeerState, ProtocolError> {
         node_state(&self.common.peer_node)
@@ -433,7 +450,11 @@ impl ClientLink {
                 self.grains = hello.grains.len();
                 Ok(*a)
             }
-            ControlReply::Refused { reason } => Err(ProtocolError::Unexpected(format!("the server refused the session: {reason}"))),
+            ControlReply::Refused { reason } => {
+                // Let the server go (it waits for this before exiting).
+                let _ = self.common.send_control(&ControlRequest::Goodbye { reason: "refused".into() });
+                Err(ProtocolError::Unexpected(format!("the server refused the session: {reason}")))
+            }
             ControlReply::Bye => Err(ProtocolError::Unexpected("the server said bye during the handshake".into())),
         }
     }
@@ -466,6 +487,11 @@ impl ClientLink {
             Some(s) => Ok(read.take().map(|f| f(s.user_header(), s.payload()))),
             None => Ok(None),
         })
+    }
+
+    /// After an error reply: tell the server it was read (it then exits), without waiting.
+    pub fn acknowledge_error(&mut self) {
+        let _ = self.common.send_control(&ControlRequest::Goodbye { reason: "error reply read".into() });
     }
 
     /// End the session: send a goodbye and wait (up to `deadline`) for the server's bye.

@@ -5,6 +5,7 @@ pub mod bench;
 pub mod check;
 pub mod info;
 pub mod run;
+pub mod serve;
 
 use clap::{Parser, Subcommand};
 
@@ -26,6 +27,8 @@ pub enum Command {
     Check(check::Args),
     /// Throughput (MLUPS) per grid size and lattice, against the memory-bandwidth roofline.
     Bench(bench::Args),
+    /// Serve one coupled session to a DEM code (YADE through lbmdem) over iceoryx2.
+    Serve(serve::Args),
 }
 
 pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
@@ -34,6 +37,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Run(a) => run::run(a),
         Command::Check(a) => check::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Serve(a) => serve::run(a),
     }
 }
 

@@ -1,0 +1,336 @@
+//! One coupled session: the scene built from the DEM's hello, and each step's checks,
+//! conversions and fluid work.
+//!
+//! Frames. The DEM sends positions in its own frame; `Hello::origin_m` is where the fluid
+//! box's lower corner [0, 0, 0] of the scene sits in it. A centre at DEM position p is at
+//! p - origin in the scene frame, and then converted exactly as a `[[grains]]` entry is
+//! (`scene::grains`), so a served grain and the same grain in a standalone scene are the
+//! same lattice sphere, bit for bit.
+//!
+//! Clock. The fluid starts at `Hello::start_time_s` (t0). A request for the interval
+//! [t, t + a] advances the fluid to step round((t + a - t0) / dt): its clock is always
+//! within dt / 2 of the DEM's and the error never accumulates, whatever the ratio of the
+//! two time steps.
+//!
+//! Motion. The states are those at the start of the interval; during it each grain moves
+//! on with its velocity (set before every LBM step, as `lbm-server run` moves prescribed
+//! grains), and the next request's positions replace the extrapolated ones.
+
+// `!(v >= lo)` is deliberate: it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use crate::output::grains::GrainTable;
+use crate::particles::Sphere;
+use crate::scene::schema::{Grain, SceneFile};
+use crate::scene::Scene;
+use crate::solver::{make_solver, Backend, Diagnostics, Solver};
+use crate::units::Quantity;
+use protocol::handshake::{Accepted, Hello, UNITS_SI};
+use std::time::Instant;
+use protocol::wire::{Command, GrainLoad, GrainState, ReplyHeader, StepHeader, Status, KNOWN_FLAGS};
+
+/// Wall time between two looks at the client during a long interval (s).
+pub const CHUNK_S: f64 = 0.25;
+
+/// What the server refuses, in words for the DEM user.
+pub type Refusal = String;
+
+/// The scene of a hello: its TOML with the DEM's grains as `[[grains]]`, validated like a
+/// scene file (every error names the key or the grain). The scene itself must not list
+/// grains, and needs no `output.steps` (the DEM owns time).
+pub fn scene_of(hello: &Hello) -> Result<Scene, Refusal> {
+    if hello.protocol_version != protocol::PROTOCOL_VERSION {
+        return Err(format!(
+            "protocol version mismatch: the client speaks version {}, this server version {}",
+            hello.protocol_version,
+            protocol::PROTOCOL_VERSION
+        ));
+    }
+    if let Some(m) = hello.layout.mismatch() {
+        return Err(format!("wire layout mismatch: {m}"));
+    }
+    if hello.units != UNITS_SI {
+        return Err(format!("units {:?} are not spoken here; the protocol is {UNITS_SI:?}", hello.units));
+    }
+    if let Some(a) = (0..3).find(|&a| !hello.origin_m[a].is_finite()) {
+        return Err(format!("origin_m[{a}] = {} is not finite", hello.origin_m[a]));
+    }
+    if !hello.start_time_s.is_finite() {
+        return Err(format!("start_time_s = {} is not finite", hello.start_time_s));
+    }
+    let mut file: SceneFile = toml::from_str(&hello.scene_toml).map_err(|e| format!("scene: {e}"))?;
+    if !file.grains.is_empty() || file.grains_csv.is_some() {
+        return Err("scene: the grains of a coupled run come from the DEM; remove [[grains]] and grains_csv from the scene".into());
+    }
+    if file.output.steps.is_none() && file.output.end_time_s.is_none() {
+        // The DEM decides how long the run is; validation wants a length.
+        file.output.steps = Some(1);
+    }
+    let mut seen = std::collections::HashSet::new();
+    for (i, g) in hello.grains.iter().enumerate() {
+        if !seen.insert(g.id) {
+            return Err(format!("grain {i} (id {}): the id appears twice in the handshake", g.id));
+        }
+        file.grains.push(Grain {
+            centre_m: std::array::from_fn(|a| g.position_m[a] - hello.origin_m[a]),
+            radius_m: g.radius_m,
+            material: g.material,
+            // The motion is the DEM's, not prescribed: validate the placement only.
+            velocity_m_s: [0.0; 3],
+            angular_velocity_rad_s: [0.0; 3],
+        });
+    }
+    let base = hello.scene_dir.as_deref().map(std::path::Path::new);
+    // Errors name grains[i]: the handshake index, stated in docs/protocol.md.
+    Scene::from_inputs_in(file, base).map_err(|e| format!("scene: {e}"))
+}
+
+/// The fluid side of a session.
+pub struct Session {
+    pub scene: Scene,
+    pub solver: Box<dyn Solver>,
+    pub key: u64,
+    pub ids: Vec<u64>,
+    pub origin_m: [f64; 3],
+    pub t0_s: f64,
+    /// Requests answered.
+    pub sequence: u64,
+    /// Conserved water at the handshake (lattice units).
+    pub initial_water: f64,
+    pub last: Diagnostics,
+}
+
+impl Session {
+    /// Build the solver for the hello's scene (GPU memory checked first).
+    pub fn open(hello: &Hello, backend: Backend, key: u64) -> Result<Session, Refusal> {
+        let scene = scene_of(hello)?;
+        crate::solver::check_capacity(scene.dims(), &scene.params, backend).map_err(|e| format!("{e:#}"))?;
+        let setup = scene.setup();
+        let mut solver = make_solver(&setup, backend).map_err(|e| format!("building the solver: {e:#}"))?;
+        drop(setup);
+        // Start the grains with the DEM's velocities (validation used them at rest).
+        let mut start = scene.grains.clone();
+        for (g, spec) in start.iter_mut().zip(&hello.grains) {
+            g.velocity = scene.units.to_lattice3(Quantity::Velocity, spec.velocity_m_s);
+            g.omega = scene.units.to_lattice3(Quantity::AngularVelocity, spec.angular_velocity_rad_s);
+        }
+        if !start.is_empty() {
+            solver.set_grains(&start).map_err(|e| format!("placing the grains: {e:#}"))?;
+        }
+        let last = solver.diagnostics().map_err(|e| format!("diagnostics: {e:#}"))?;
+        Ok(Session {
+            ids: hello.grains.iter().map(|g| g.id).collect(),
+            origin_m: hello.origin_m,
+            t0_s: hello.start_time_s,
+            sequence: 0,
+            initial_water: last.conserved_water(),
+            last,
+            scene,
+            solver,
+            key,
+        })
+    }
+
+    pub fn accepted(&self) -> Accepted {
+        let u = &self.scene.units;
+        let dims = self.scene.dims();
+        Accepted {
+            protocol_version: protocol::PROTOCOL_VERSION,
+            server: format!("lbm-server {} ({})", env!("CARGO_PKG_VERSION"), self.solver.backend()),
+            session_key: self.key,
+            dx_m: u.dx_m,
+            dt_s: u.dt_s,
+            lattice: [dims.nx as u64, dims.ny as u64, dims.nz as u64],
+            origin_m: self.origin_m,
+            size_m: self.scene.file.domain.size_m,
+            periodic: std::array::from_fn(|a| self.scene.geometry.periodic(a)),
+            grains: self.ids.len() as u64,
+            memory_bytes: self.scene.estimate_bytes(),
+        }
+    }
+
+    /// Check a request's header against the session.
+    pub fn check_header(&self, h: &StepHeader, states: usize) -> Result<Command, Refusal> {
+        if h.session_key != self.key {
+            return Err(format!("session key {} is not this session's ({}): a crossed session?", h.session_key, self.key));
+        }
+        if h.sequence != self.sequence + 1 {
+            return Err(format!("request {} arrived, {} was expected", h.sequence, self.sequence + 1));
+        }
+        if h.grain_count as usize != states || states != self.ids.len() {
+            return Err(format!(
+                "request {} carries {} grain states (header says {}); the handshake declared {}: the grain set cannot \
+                 change during a session",
+                h.sequence,
+                states,
+                h.grain_count,
+                self.ids.len()
+            ));
+        }
+        if h.flags & !KNOWN_FLAGS != 0 {
+            return Err(format!("unknown request flags {:#x}", h.flags & !KNOWN_FLAGS));
+        }
+        let command = Command::from_code(h.command).ok_or_else(|| format!("unknown command code {}", h.command))?;
+        if command != Command::None {
+            return Err(format!(
+                "command {} is not implemented by this server (lbm-server {})",
+                command.name(),
+                env!("CARGO_PKG_VERSION")
+            ));
+        }
+        if !(h.time_s.is_finite() && h.advance_s.is_finite() && h.advance_s >= 0.0) {
+            return Err(format!("time_s = {} and advance_s = {} must be finite, advance_s >= 0", h.time_s, h.advance_s));
+        }
+        Ok(command)
+    }
+
+    /// The LBM step the fluid must reach for a request (see the module docs).
+    pub fn target_step(&self, h: &StepHeader) -> Result<u64, Refusal> {
+        let steps = (h.time_s + h.advance_s - self.t0_s) / self.scene.units.dt_s;
+        let target = steps.round();
+        if target < self.solver.step_count() as f64 {
+            return Err(format!(
+                "the DEM clock went backwards: the interval ends at {} s, the fluid is already at {} s",
+                h.time_s + h.advance_s,
+                self.t0_s + self.solver.step_count() as f64 * self.scene.units.dt_s
+            ));
+        }
+        Ok(target as u64)
+    }
+
+    /// The lattice spheres for the DEM states, each checked against its handshake entry
+    /// and the fluid box.
+    pub fn spheres(&self, states: &[GrainState]) -> Result<Vec<Sphere>, Refusal> {
+        let units = &self.scene.units;
+        let geo = &self.scene.geometry;
+        let size = self.scene.file.domain.size_m;
+        let mut out = Vec::with_capacity(states.len());
+        for (i, (s, was)) in states.iter().zip(&self.scene.grains).enumerate() {
+            let id = self.ids[i];
+            if s.id != id {
+                return Err(format!("grain state {i} has id {}, the handshake has id {id} at that index", s.id));
+            }
+            let finite = |v: &[f64; 3]| v.iter().all(|c| c.is_finite());
+            for (what, v) in [("position", &s.position), ("velocity", &s.velocity), ("angular velocity", &s.angular_velocity)] {
+                if !finite(v) {
+                    return Err(format!("grain {id} (index {i}): {what} {v:?} is not finite"));
+                }
+            }
+            let radius = s.radius / units.dx_m;
+            if radius != was.radius {
+                return Err(format!(
+                    "grain {id} (index {i}): radius {} m differs from the handshake's {} m; grains keep their size",
+                    s.radius,
+                    was.radius * units.dx_m
+                ));
+            }
+            let mut centre = [0.0; 3];
+            for a in 0..3 {
+                let mut q = s.position[a] - self.origin_m[a];
+                if geo.periodic(a) {
+                    q = q.rem_euclid(size[a]);
+                } else if !(q - s.radius >= 0.0 && q + s.radius <= size[a]) {
+                    return Err(format!(
+                        "grain {id} (index {i}) at {:?} m reaches outside the fluid box along {} ([{}, {}] m in the DEM \
+                         frame, walls there)",
+                        s.position,
+                        ["x", "y", "z"][a],
+                        self.origin_m[a],
+                        self.origin_m[a] + size[a]
+                    ));
+                }
+                // As scene::grains::to_lattice: node coordinate of the centre.
+                centre[a] = q / units.dx_m - 0.5 + geo.offset[a] as f64;
+            }
+            out.push(Sphere {
+                centre,
+                radius,
+                material: was.material,
+                velocity: units.to_lattice3(Quantity::Velocity, s.velocity),
+                omega: units.to_lattice3(Quantity::AngularVelocity, s.angular_velocity),
+            })
+        }
+        Ok(out)
+    }
+
+    /// Advance to `target` with the grains starting at `start` and moving on with their
+    /// velocities. `alive` is asked between chunks of steps (about every `CHUNK_S` of wall
+    /// time) and an error from it stops the work: a dead client must not leave its server
+    /// computing a long interval.
+    pub fn advance(&mut self, start: &[Sphere], target: u64, alive: &mut dyn FnMut() -> Result<(), String>) -> Result<u64, String> {
+        let from = self.solver.step_count();
+        let n = target - from;
+        let failed = |what: &str, step: u64, e: anyhow::Error| format!("{what} at LBM step {step}: {e:#}");
+        if !start.is_empty() {
+            self.solver.set_grains(start).map_err(|e| failed("moving the grains", from, e))?;
+        }
+        let moving = start.iter().any(|g| g.is_moving());
+        let mut done = 0;
+        let mut chunk = 8u64;
+        while done < n {
+            let k = chunk.min(n - done);
+            let t = Instant::now();
+            if moving {
+                for j in done + 1..=done + k {
+                    // The state after step j holds the grains at centre + v j (as `lbm-server run`).
+                    let at = crate::scene::grains::at_step(start, &self.scene.geometry, j);
+                    self.solver.set_grains(&at).map_err(|e| failed("moving the grains", from + j, e))?;
+                    self.solver.advance(1).map_err(|e| failed("advancing", from + j, e))?;
+                }
+            } else {
+                self.solver.advance(k).map_err(|e| failed("advancing", from + done, e))?;
+            }
+            done += k;
+            let took = t.elapsed().as_secs_f64();
+            if took < 0.5 * CHUNK_S {
+                chunk *= 2;
+            } else if took > 2.0 * CHUNK_S && chunk > 1 {
+                chunk /= 2;
+            }
+            if done < n {
+                alive()?;
+            }
+        }
+        Ok(n)
+    }
+
+    /// The loads and kinematics in SI, in handshake order.
+    pub fn table(&mut self) -> anyhow::Result<GrainTable> {
+        if self.ids.is_empty() {
+            return Ok(GrainTable::default());
+        }
+        let loads = self.solver.grain_loads()?;
+        Ok(GrainTable::from_loads(&loads, self.solver.grains(), &self.scene.units, self.scene.geometry.origin_m())?)
+    }
+
+    /// The wire loads of a table.
+    pub fn wire_loads(&self, table: &GrainTable) -> Vec<GrainLoad> {
+        (0..table.len())
+            .map(|i| GrainLoad {
+                id: self.ids[i],
+                force: table.force_n[i],
+                torque: table.torque_nm[i],
+                wetted_fraction: table.wetted_fraction[i],
+            })
+            .collect()
+    }
+
+    /// A reply header with the session's current clock and diagnostics.
+    pub fn reply(&self, sequence: u64, steps: u64, fresh: bool) -> ReplyHeader {
+        let d = &self.last;
+        let u = &self.scene.units;
+        ReplyHeader {
+            session_key: self.key,
+            sequence,
+            status: Status::Ok as u32,
+            diagnostics_fresh: fresh as u32,
+            lbm_steps_total: self.solver.step_count(),
+            lbm_steps: steps,
+            fluid_time_s: self.t0_s + self.solver.step_count() as f64 * u.dt_s,
+            water_volume_m3: u.volume_m3(d.water_volume),
+            water_change_rel: if self.initial_water > 0.0 { d.conserved_water() / self.initial_water - 1.0 } else { 0.0 },
+            max_mach: crate::output::si::mach(d.max_speed),
+            ..Default::default()
+        }
+    }
+}

@@ -1,0 +1,366 @@
+//! `lbm-server serve` driven through the protocol crate's client, as a DEM code would:
+//! the served forces equal those of the same scene run standalone (bit for bit: same
+//! lattice spheres, same solver, SI only at the ends), the fluid clock follows the DEM's,
+//! every bad request gets a clear error and ends the session, and a dead peer on either
+//! side ends the other within 5 s without leftovers in shared memory.
+//!
+//! The client of the "killed client" test is this test binary itself, re-run as a child
+//! (`LBMDEM_TEST_CLIENT`), so that it can be killed with SIGKILL.
+
+use lbm_server::output::grains::GrainTable;
+use lbm_server::scene::Scene;
+use lbm_server::solver::{make_solver, Backend};
+use protocol::handshake::{Accepted, GrainSpec, Hello, Layout};
+use protocol::transport::{no_hook, session_leftovers, ClientLink, PeerState};
+use protocol::wire::{Command, GrainLoad, GrainState, ReplyHeader, StepHeader, Status};
+use protocol::ProtocolError;
+use std::process::{Child, Command as Process, Stdio};
+use std::time::{Duration, Instant};
+
+const SERVER: &str = env!("CARGO_BIN_EXE_lbm-server");
+const DX: f64 = 10e-6;
+
+/// 32 x 24 x 24 periodic nodes, two grains of 6 lu with a 2 lu gap and water between.
+const FLUID: &str = r#"
+[domain]
+size_m = [320e-6, 240e-6, 240e-6]
+dx_m = 10e-6
+[fluid]
+surface_tension_n_m = 0.072
+[fluid.water]
+density_kg_m3 = 1000.0
+kinematic_viscosity_m2_s = 4e-5
+[fluid.air]
+density_kg_m3 = 1.2
+kinematic_viscosity_m2_s = 1.5e-5
+[numerics]
+tau_water = 0.8
+interface_width_lu = 4
+mobility_lu = 0.05
+[[water]]
+shape = "sphere"
+centre_m = [160e-6, 120e-6, 120e-6]
+radius_m = 50e-6
+kind = "drop"
+[[materials]]
+contact_angle_deg = 25
+"#;
+
+const CENTRES: [[f64; 3]; 2] = [[95e-6, 120e-6, 120e-6], [225e-6, 120e-6, 120e-6]];
+const RADIUS: f64 = 60e-6;
+
+fn session(tag: &str) -> String {
+    format!("serve-{tag}-{}", std::process::id())
+}
+
+fn specs() -> Vec<GrainSpec> {
+    CENTRES
+        .iter()
+        .enumerate()
+        .map(|(i, c)| GrainSpec {
+            id: 100 + i as u64,
+            radius_m: RADIUS,
+            material: 0,
+            position_m: *c,
+            velocity_m_s: [0.0; 3],
+            angular_velocity_rad_s: [0.0; 3],
+        })
+        .collect()
+}
+
+fn hello(s: &str) -> Hello {
+    Hello::new(s, "serve test", FLUID.to_string(), specs())
+}
+
+fn spawn(s: &str) -> Child {
+    Process::new(SERVER)
+        .args(["serve", "--session", s, "--hello-timeout-s", "20"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn lbm-server serve")
+}
+
+/// Wait for the server to exit (at most `limit`), returning its status and stderr.
+fn finish(mut child: Child, limit: Duration) -> (std::process::ExitStatus, String) {
+    let t = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().expect("try_wait") {
+            let mut err = String::new();
+            if let Some(mut e) = child.stderr.take() {
+                use std::io::Read;
+                let _ = e.read_to_string(&mut err);
+            }
+            return (status, err);
+        }
+        if t.elapsed() > limit {
+            let _ = child.kill();
+            panic!("the server did not exit within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn connect(s: &str, h: &Hello) -> (ClientLink, Result<Accepted, ProtocolError>) {
+    let mut c = ClientLink::open(s).expect("client link");
+    let r = c.handshake(h, Duration::from_secs(120), &mut no_hook);
+    (c, r)
+}
+
+fn states(positions: &[[f64; 3]]) -> Vec<GrainState> {
+    positions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| GrainState { id: 100 + i as u64, position: *p, radius: RADIUS, ..Default::default() })
+        .collect()
+}
+
+fn request(c: &mut ClientLink, key: u64, seq: u64, t: f64, advance: f64, g: &[GrainState]) -> (ReplyHeader, Vec<GrainLoad>) {
+    let head = StepHeader {
+        session_key: key,
+        sequence: seq,
+        time_s: t,
+        advance_s: advance,
+        grain_count: g.len() as u64,
+        ..Default::default()
+    };
+    c.step(&head, |i| g[i]).expect("send step");
+    c.wait_reply(Some(Duration::from_secs(300)), &mut no_hook, |h, l| (*h, l.to_vec())).expect("reply")
+}
+
+/// The same scene standalone: the hello's TOML with the grains as [[grains]].
+fn standalone_loads(steps: u64) -> GrainTable {
+    let mut text = FLUID.to_string();
+    for c in CENTRES {
+        text += &format!("[[grains]]\ncentre_m = [{:e}, {:e}, {:e}]\nradius_m = {RADIUS:e}\n", c[0], c[1], c[2]);
+    }
+    text += "[output]\nsteps = 1\n";
+    let scene = Scene::from_toml_str(&text).expect("scene");
+    let mut solver = make_solver(&scene.setup(), Backend::from_env()).expect("solver");
+    solver.advance(steps).expect("advance");
+    let loads = solver.grain_loads().expect("loads");
+    GrainTable::from_loads(&loads, solver.grains(), &scene.units, scene.geometry.origin_m()).expect("table")
+}
+
+#[test]
+fn served_forces_equal_the_standalone_run_and_the_clock_follows_the_dem() {
+    let s = session("same");
+    let server = spawn(&s);
+    let (mut c, acc) = connect(&s, &hello(&s));
+    let acc = acc.expect("accepted");
+    assert_eq!(acc.dx_m, DX);
+    assert_eq!(acc.lattice, [32, 24, 24]);
+    assert_eq!(acc.grains, 2);
+    let dt = acc.dt_s;
+    // DEM steps of 0.37 LBM steps, 20 per exchange (7.4 LBM steps): the server rounds each
+    // interval's end to the nearest LBM step, so the total never drifts.
+    let dem_dt = 0.37 * dt;
+    let g = states(&CENTRES);
+    let (mut t, mut total) = (0.0, 0);
+    let mut last = None;
+    for seq in 1..=30u64 {
+        let (h, loads) = request(&mut c, acc.session_key, seq, t, 20.0 * dem_dt, &g);
+        assert_eq!(h.status, Status::Ok as u32, "{}", h.message_text());
+        t += 20.0 * dem_dt;
+        total += h.lbm_steps;
+        assert_eq!(h.lbm_steps_total, total);
+        assert!((h.fluid_time_s - t).abs() <= 0.5 * dt + 1e-18, "fluid clock {} vs DEM {t}", h.fluid_time_s);
+        last = Some(loads);
+    }
+    assert_eq!(total, (30.0 * 20.0 * 0.37f64).round() as u64);
+    c.goodbye("test done", Duration::from_secs(10)).expect("goodbye");
+    let (status, err) = finish(server, Duration::from_secs(10));
+    assert!(status.success(), "server failed: {err}");
+
+    let want = standalone_loads(total);
+    let got = last.expect("replies");
+    for i in 0..2 {
+        assert_eq!(got[i].id, 100 + i as u64);
+        // Bit for bit: the protocol carries f64 and both paths build the same spheres.
+        assert_eq!(got[i].force, want.force_n[i], "grain {i} force: served vs standalone");
+        assert_eq!(got[i].torque, want.torque_nm[i], "grain {i} torque");
+    }
+    // And it is the bridge's pull: attractive and equal and opposite.
+    assert!(got[0].force[0] > 0.0 && got[1].force[0] < 0.0, "{:?}", got);
+    assert!((got[0].force[0] + got[1].force[0]).abs() < 1e-3 * got[0].force[0].abs());
+    drop(c);
+    assert_eq!(session_leftovers(&s).expect("list"), Vec::<String>::new());
+}
+
+/// Open a session, send one request made by `bad`, and return the error message (the
+/// server must then exit with a failure).
+fn refused_step(tag: &str, bad: impl FnOnce(&mut StepHeader, &mut Vec<GrainState>)) -> String {
+    let s = session(tag);
+    let server = spawn(&s);
+    let (mut c, acc) = connect(&s, &hello(&s));
+    let acc = acc.expect("accepted");
+    let mut head = StepHeader { session_key: acc.session_key, sequence: 1, advance_s: acc.dt_s, grain_count: 2, ..Default::default() };
+    let mut g = states(&CENTRES);
+    bad(&mut head, &mut g);
+    c.step(&head, |i| g[i]).expect("send");
+    let (h, loads) = c.wait_reply(Some(Duration::from_secs(60)), &mut no_hook, |h, l| (*h, l.len())).expect("reply");
+    c.acknowledge_error();
+    assert_eq!(h.status, Status::Error as u32);
+    assert_eq!(loads, 0, "an error reply carries no loads");
+    let (status, _) = finish(server, Duration::from_secs(10));
+    assert!(!status.success());
+    h.message_text()
+}
+
+#[test]
+fn bad_requests_get_clear_errors() {
+    let m = refused_step("nan", |_, g| g[1].position[2] = f64::NAN);
+    assert!(m.contains("grain 101") && m.contains("not finite"), "{m}");
+    let m = refused_step("count", |h, g| {
+        g.pop();
+        h.grain_count = 1;
+    });
+    assert!(m.contains("1 grain states") && m.contains("declared 2"), "{m}");
+    let m = refused_step("id", |_, g| g[0].id = 7);
+    assert!(m.contains("id 7") && m.contains("id 100"), "{m}");
+    let m = refused_step("radius", |_, g| g[0].radius *= 1.1);
+    assert!(m.contains("radius") && m.contains("keep their size"), "{m}");
+    let m = refused_step("key", |h, _| h.session_key ^= 1);
+    assert!(m.contains("crossed session"), "{m}");
+    let m = refused_step("command", |h, _| h.command = Command::Evaporate as u32);
+    assert!(m.contains("evaporate") && m.contains("not implemented"), "{m}");
+    let m = refused_step("back", |h, _| h.time_s = -1.0);
+    assert!(m.contains("went backwards"), "{m}");
+}
+
+#[test]
+fn a_grain_outside_the_box_is_refused() {
+    // Walls along z: a grain pushed through the top is an error, not a silent wrap.
+    let s = session("wall");
+    let server = spawn(&s);
+    let mut h = hello(&s);
+    h.scene_toml += "[boundary]\nz_min = { wall = { contact_angle_deg = 90 } }\nz_max = { wall = { contact_angle_deg = 90 } }\n";
+    let (mut c, acc) = connect(&s, &h);
+    let acc = acc.expect("accepted");
+    let mut g = states(&CENTRES);
+    g[0].position[2] = 230e-6;
+    let head = StepHeader { session_key: acc.session_key, sequence: 1, grain_count: 2, ..Default::default() };
+    c.step(&head, |i| g[i]).expect("send");
+    let r = c.wait_reply(Some(Duration::from_secs(60)), &mut no_hook, |h, _| *h).expect("reply");
+    c.acknowledge_error();
+    assert_eq!(r.status, Status::Error as u32);
+    let m = r.message_text();
+    assert!(m.contains("grain 100") && m.contains("outside the fluid box along z"), "{m}");
+    finish(server, Duration::from_secs(10));
+}
+
+#[test]
+fn bad_handshakes_are_refused_with_the_reason() {
+    let cases: Vec<(&str, Box<dyn Fn(&mut Hello)>, &str)> = vec![
+        ("ver", Box::new(|h: &mut Hello| h.protocol_version += 1), "protocol version mismatch"),
+        (
+            "layout",
+            Box::new(|h: &mut Hello| {
+                let mut l = Layout::current();
+                l.types[0].size += 8;
+                h.layout = l;
+            }),
+            "wire layout mismatch",
+        ),
+        ("units", Box::new(|h: &mut Hello| h.units = "cgs".into()), "units"),
+        (
+            "grains",
+            Box::new(|h: &mut Hello| h.scene_toml += "[[grains]]\ncentre_m = [1e-4, 1e-4, 1e-4]\nradius_m = 3e-5\n"),
+            "come from the DEM",
+        ),
+        ("dup", Box::new(|h: &mut Hello| h.grains[1].id = h.grains[0].id), "appears twice"),
+        ("big", Box::new(|h: &mut Hello| h.grains[0].radius_m = 1e-3), "grains[0]"),
+        ("toml", Box::new(|h: &mut Hello| h.scene_toml = "[domain]\nsize_m = 3\n".into()), "scene:"),
+    ];
+    for (tag, change, want) in cases {
+        let s = session(tag);
+        let server = spawn(&s);
+        let mut h = hello(&s);
+        change(&mut h);
+        let (_c, r) = connect(&s, &h);
+        match r {
+            Err(ProtocolError::Unexpected(m)) => assert!(m.contains("refused") && m.contains(want), "{tag}: {m}"),
+            other => panic!("{tag}: expected a refusal, got {other:?}"),
+        }
+        let (status, _) = finish(server, Duration::from_secs(10));
+        assert!(!status.success(), "{tag}: server exited with success after refusing");
+    }
+}
+
+#[test]
+fn a_killed_server_ends_the_client_wait_within_5_s() {
+    let s = session("killserver");
+    let mut server = spawn(&s);
+    let (mut c, acc) = connect(&s, &hello(&s));
+    let acc = acc.expect("accepted");
+    // A long interval (20,000 LBM steps), killed while the server works on it.
+    let g = states(&CENTRES);
+    let head = StepHeader { session_key: acc.session_key, sequence: 1, advance_s: 2e4 * acc.dt_s, grain_count: 2, ..Default::default() };
+    c.step(&head, |i| g[i]).expect("send");
+    std::thread::sleep(Duration::from_millis(500));
+    server.kill().expect("kill");
+    let t = Instant::now();
+    match c.wait_reply(None, &mut no_hook, |_, _| ()) {
+        Err(ProtocolError::PeerGone { peer, .. }) => assert_eq!(peer, "lbm-server"),
+        other => panic!("expected PeerGone, got {other:?}"),
+    }
+    assert!(t.elapsed() < Duration::from_secs(5), "noticed after {:?}", t.elapsed());
+    let _ = server.wait();
+    drop(c);
+    assert_eq!(session_leftovers(&s).expect("list"), Vec::<String>::new());
+}
+
+/// The child half of `a_killed_client_ends_the_server`: connect, ask for a long interval,
+/// and wait to be killed.
+#[test]
+fn client_process() {
+    let Ok(s) = std::env::var("LBMDEM_TEST_CLIENT") else { return };
+    let (mut c, acc) = connect(&s, &hello(&s));
+    let acc = acc.expect("accepted");
+    let g = states(&CENTRES);
+    let head = StepHeader { session_key: acc.session_key, sequence: 1, advance_s: 1.0, grain_count: 2, ..Default::default() };
+    c.step(&head, |i| g[i]).expect("send");
+    println!("client: waiting");
+    std::thread::sleep(Duration::from_secs(600));
+}
+
+#[test]
+fn a_killed_client_ends_the_server_within_5_s_without_leftovers() {
+    let s = session("killclient");
+    let server = spawn(&s);
+    let mut client = Process::new(std::env::current_exe().expect("exe"))
+        .args(["--exact", "client_process", "--nocapture"])
+        .env("LBMDEM_TEST_CLIENT", &s)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn client");
+    // Wait until the client is connected and waiting.
+    {
+        use std::io::BufRead;
+        let out = std::io::BufReader::new(client.stdout.take().expect("stdout"));
+        let t = Instant::now();
+        for line in out.lines() {
+            if line.expect("line").contains("client: waiting") {
+                break;
+            }
+            assert!(t.elapsed() < Duration::from_secs(120), "client never connected");
+        }
+    }
+    // The server is now busy with an interval of 4,000,000 LBM steps; it looks at the
+    // client between chunks of steps, so a killed client ends it within seconds.
+    std::thread::sleep(Duration::from_millis(500));
+    client.kill().expect("kill client");
+    let _ = client.wait();
+    let t = Instant::now();
+    let (status, err) = finish(server, Duration::from_secs(30));
+    assert!(t.elapsed() < Duration::from_secs(5), "server exited {:?} after the client died", t.elapsed());
+    assert!(!status.success());
+    assert!(err.contains("DEM client") && err.contains("died"), "{err}");
+    assert_eq!(session_leftovers(&s).expect("list"), Vec::<String>::new());
+}
+
+#[test]
+fn state_of_a_session_that_never_existed_is_absent() {
+    assert_eq!(protocol::transport::node_state("lbmdem-server-never-was").expect("list"), PeerState::Absent);
+}
