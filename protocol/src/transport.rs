@@ -23,7 +23,9 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use std::time::{Duration, Instant};
 
-type Svc = ipc::Service;
+// The thread-safe flavour: its ports are Send, so the Python module can wait on them with the
+// GIL released.
+type Svc = ipc_threadsafe::Service;
 
 /// Longest sleep between two looks at the peer's liveness and the caller's hook.
 pub const SLICE: Duration = Duration::from_millis(100);

@@ -1,0 +1,68 @@
+"""Shared bits of the YADE end-to-end scripts (run by lbm-server/tests/yade_e2e.rs through
+`yade -n -x SCRIPT OUT.json [args]`): the fluid scene, a small DEM scene, and the JSON result."""
+
+import json
+import sys
+
+# 48 x 40 x 24 periodic nodes of 10 um; the same fluids as scenes/bridge.toml (viscosity
+# scaled: sigma_lu = 4.5e-3, dt = 2.5e-7 s). Water is added per script.
+FLUID = """
+[domain]
+size_m = [{sx:e}, {sy:e}, {sz:e}]
+dx_m = 10e-6
+[fluid]
+surface_tension_n_m = 0.072
+[fluid.water]
+density_kg_m3 = 1000.0
+kinematic_viscosity_m2_s = 4e-5
+[fluid.air]
+density_kg_m3 = 1.2
+kinematic_viscosity_m2_s = 1.5e-5
+[numerics]
+tau_water = 0.8
+interface_width_lu = 4
+mobility_lu = 0.05
+[[materials]]
+contact_angle_deg = 25
+[guards]
+check_every_steps = 100
+"""
+
+
+def fluid(size, water=()):
+    """Scene TOML for a periodic box of `size` (m) with water spheres [(centre, radius)]."""
+    text = FLUID.format(sx=size[0], sy=size[1], sz=size[2])
+    for c, r in water:
+        text += f'[[water]]\nshape = "sphere"\ncentre_m = [{c[0]:e}, {c[1]:e}, {c[2]:e}]\nradius_m = {r:e}\nkind = "drop"\n'
+    return text
+
+
+def dem(spheres, young=1e6, damping=0.0, fixed=False):
+    """A YADE scene of spheres [(centre, radius)] with a plain frictional contact law."""
+    from yade import O, utils
+    from yade.wrapper import (Bo1_Sphere_Aabb, FrictMat, ForceResetter, InsertionSortCollider, InteractionLoop,
+                              Ig2_Sphere_Sphere_ScGeom, Ip2_FrictMat_FrictMat_FrictPhys,
+                              Law2_ScGeom_FrictPhys_CundallStrack, NewtonIntegrator)
+    O.reset()
+    mat = O.materials.append(FrictMat(young=young, poisson=0.3, frictionAngle=0.5, density=2600))
+    ids = []
+    for c, r in spheres:
+        b = utils.sphere(c, r, material=mat, fixed=fixed)
+        ids.append(O.bodies.append(b))
+    O.engines = [
+        ForceResetter(),
+        InsertionSortCollider([Bo1_Sphere_Aabb()]),
+        InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_FrictPhys()],
+                        [Law2_ScGeom_FrictPhys_CundallStrack()]),
+        NewtonIntegrator(damping=damping, gravity=(0, 0, 0)),
+    ]
+    return ids
+
+
+def write(result):
+    """Write the result dict as JSON to the path in argv[1] (or print it)."""
+    text = json.dumps(result, indent=1)
+    if len(sys.argv) > 1:
+        with open(sys.argv[1], "w") as f:
+            f.write(text)
+    print(text)

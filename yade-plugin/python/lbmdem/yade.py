@@ -1,0 +1,180 @@
+"""YADE side of the coupling: ``couple()`` puts a running lbm-server behind YADE's spheres.
+
+    from lbmdem.yade import couple
+    coupling = couple("scene.toml", substeps=10)   # before O.run
+    O.run(1000, True)
+    coupling.close()                               # or let YADE exit: the server dies with it
+
+``couple`` gathers the sphere bodies (all of them, or the ids given), starts ``lbm-server
+serve`` with them (``lbmdem.Bridge``), and inserts a ``PyRunner`` named ``label`` into
+``O.engines`` just before ``NewtonIntegrator``. Every ``substeps`` DEM iterations it sends the
+spheres' positions, velocities and angular velocities at ``O.time``, asks the fluid to
+advance ``substeps * O.dt`` seconds, and sets the returned force and torque on each sphere
+with ``O.forces.setPermF/setPermT``: they hold, unchanged, for the ``substeps`` iterations
+until the next exchange (``addF`` would last one iteration only). The fluid clock is checked
+after every exchange to be within half an LBM step of ``O.time + substeps * O.dt``.
+
+Because the loads are permanent forces, ``utils.getStress()`` (contacts only) does not see
+them.
+"""
+
+import atexit
+import math
+import os
+
+from ._native import Bridge, LbmdemError
+
+__all__ = ["couple", "Coupling"]
+
+
+def _scene_text(scene):
+    """(TOML text, folder for relative paths) from a path or from TOML text."""
+    if "\n" in scene or scene.lstrip().startswith("["):
+        return scene, os.getcwd()
+    try:
+        with open(scene, encoding="utf-8") as f:
+            return f.read(), os.path.dirname(os.path.abspath(scene))
+    except OSError as e:
+        raise LbmdemError(f"cannot read the scene {scene!r}: {e}") from None
+
+
+class Coupling:
+    """A YADE scene coupled to lbm-server (see the module docs); made by ``couple``."""
+
+    def __init__(self, scene, *, bodies=None, substeps=1, materials=None, out_dir=None, origin=(0.0, 0.0, 0.0),
+                 session=None, server=None, backend=None, diagnostics_every=0, label="lbmdem",
+                 hello_timeout=300.0, step_timeout=None):
+        from yade import O
+        from yade.wrapper import NewtonIntegrator, PyRunner, Sphere
+
+        if not (isinstance(substeps, int) and substeps >= 1):
+            raise LbmdemError(f"substeps must be an integer >= 1, got {substeps!r}")
+        text, scene_dir = _scene_text(scene)
+        if bodies is None:
+            ids = [b.id for b in O.bodies if b is not None and isinstance(b.shape, Sphere)]
+        else:
+            ids = list(bodies)
+            for i in ids:
+                b = O.bodies[i] if 0 <= i < len(O.bodies) else None
+                if b is None or not isinstance(b.shape, Sphere):
+                    raise LbmdemError(f"body {i} is not a sphere; only spheres can be coupled")
+        if not ids:
+            raise LbmdemError("no sphere bodies to couple")
+        self.O = O
+        self.ids = ids
+        self.bodies = [O.bodies[i] for i in ids]
+        self.substeps = substeps
+        self.diagnostics_every = diagnostics_every
+        self.exchanges = 0
+        self.last = None
+        #: Wall time (s) spent gathering states, in the exchange call, and applying loads.
+        self.timing = {"gather_s": 0.0, "exchange_s": 0.0, "server_s": 0.0, "apply_s": 0.0}
+        radii = [b.shape.radius for b in self.bodies]
+        pos, vel, ang = self.gather()
+        self.bridge = Bridge(
+            text, ids, radii, pos, materials=materials, velocities=vel, angular_velocities=ang,
+            session=session, server=server, out_dir=out_dir, scene_dir=scene_dir, start_time=O.time,
+            origin=list(origin), backend=backend, hello_timeout=hello_timeout, step_timeout=step_timeout,
+            client=f"lbmdem.yade (YADE {_yade_version()})")
+        self.name = f"_lbmdem_{self.bridge.session.replace('-', '_')}"
+        self.label = label
+        # PyRunner runs its command in __main__'s namespace.
+        import __main__
+        setattr(__main__, self.name, self)
+        runner = PyRunner(command=f"{self.name}.exchange()", iterPeriod=substeps, initRun=True, label=label)
+        engines = list(O.engines)
+        at = next((k for k, e in enumerate(engines) if isinstance(e, NewtonIntegrator)), None)
+        if at is None:
+            self.bridge.close()
+            raise LbmdemError("O.engines has no NewtonIntegrator: the coupling goes just before it")
+        engines.insert(at, runner)
+        O.engines = engines
+        atexit.register(self.close)
+
+    def gather(self):
+        """Flat position, velocity and angular-velocity lists of the coupled spheres."""
+        pos, vel, ang = [], [], []
+        for b in self.bodies:
+            s = b.state
+            pos.extend(s.pos)
+            vel.extend(s.vel)
+            ang.extend(s.angVel)
+        return pos, vel, ang
+
+    def exchange(self):
+        """One coupling step (the PyRunner calls it every ``substeps`` iterations)."""
+        import time
+        from yade import Vector3
+
+        O = self.O
+        t0 = time.perf_counter()
+        pos, vel, ang = self.gather()
+        t1 = time.perf_counter()
+        advance = self.substeps * O.dt
+        k = self.diagnostics_every
+        flags = 1 if (k and self.exchanges % k == 0) else 0
+        f, tq, info = self.bridge.exchange(O.time, advance, pos, vel, ang, flags=flags, dem_iteration=O.iter)
+        t2 = time.perf_counter()
+        want = O.time + advance
+        if abs(info["fluid_time"] - want) > 0.5 * self.bridge.dt * (1 + 1e-9) + 1e-15 * abs(want):
+            raise LbmdemError(f"fluid clock {info['fluid_time']!r} s is off the DEM's {want!r} s by more than "
+                              f"half an LBM step ({self.bridge.dt} s)")
+        setF, setT = O.forces.setPermF, O.forces.setPermT
+        for j, i in enumerate(self.ids):
+            setF(i, Vector3(f[3 * j], f[3 * j + 1], f[3 * j + 2]))
+            setT(i, Vector3(tq[3 * j], tq[3 * j + 1], tq[3 * j + 2]))
+        t3 = time.perf_counter()
+        self.exchanges += 1
+        self.last = info
+        self.forces, self.torques = f, tq
+        tm = self.timing
+        tm["gather_s"] += t1 - t0
+        tm["exchange_s"] += t2 - t1
+        tm["server_s"] += info["server_wall_s"]
+        tm["apply_s"] += t3 - t2
+
+    def force(self, body_id):
+        """The last force (N) received for a body, as a tuple."""
+        j = self.ids.index(body_id)
+        return tuple(self.forces[3 * j:3 * j + 3])
+
+    def close(self):
+        """End the session (the server exits), remove the engine, and zero the permanent
+        forces it set. Safe to call twice."""
+        bridge = getattr(self, "bridge", None)
+        if bridge is None:
+            return
+        self.bridge = None
+        bridge.close()
+        O = self.O
+        try:
+            O.engines = [e for e in O.engines if getattr(e, "label", None) != self.label]
+            from yade import Vector3
+            for i in self.ids:
+                O.forces.setPermF(i, Vector3(0, 0, 0))
+                O.forces.setPermT(i, Vector3(0, 0, 0))
+        except Exception:  # YADE may be shutting down
+            pass
+        import __main__
+        if getattr(__main__, self.name, None) is self:
+            delattr(__main__, self.name)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+def _yade_version():
+    try:
+        import yade.config
+        return yade.config.version
+    except Exception:
+        return "unknown"
+
+
+def couple(scene, **kwargs):
+    """Couple the spheres of the current YADE scene to lbm-server (see ``Coupling``)."""
+    return Coupling(scene, **kwargs)
