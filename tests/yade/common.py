@@ -26,12 +26,14 @@ mobility_lu = 0.05
 contact_angle_deg = 25
 [guards]
 check_every_steps = 100
+max_mass_drift = {drift:e}
 """
 
 
-def fluid(size, water=()):
-    """Scene TOML for a periodic box of `size` (m) with water spheres [(centre, radius)]."""
-    text = FLUID.format(sx=size[0], sy=size[1], sz=size[2])
+def fluid(size, water=(), drift=1e-3):
+    """Scene TOML for a periodic box of `size` (m) with water spheres [(centre, radius)];
+    `drift` is the water-drift guard (moving wet grains lose water: docs/validation.md)."""
+    text = FLUID.format(sx=size[0], sy=size[1], sz=size[2], drift=drift)
     for c, r in water:
         text += f'[[water]]\nshape = "sphere"\ncentre_m = [{c[0]:e}, {c[1]:e}, {c[2]:e}]\nradius_m = {r:e}\nkind = "drop"\n'
     return text
