@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
-# Installs what lbm-server needs on a fresh Debian 12 machine (idempotent; root or sudo).
+# Installs what the workspace needs on a fresh Debian 12 machine (idempotent; root or sudo).
 #   mesa-vulkan-drivers + libvulkan1: Vulkan on the CPU (lavapipe) when there is no GPU
 #   python3-matplotlib: plots in docs/ (optional for the solver itself)
+#   python3-dev: libpython3.11.so, which the lbmdem crate (yade-plugin) links against when
+#     cargo builds the workspace (maturin's wheel build does not link it)
+# Extra package names given as arguments are installed too (scripts/build_plugin.sh passes
+# yade, python3-venv, python3-pip).
 set -euo pipefail
 need=()
-for pkg in mesa-vulkan-drivers libvulkan1 python3-matplotlib python3-numpy; do
+for pkg in mesa-vulkan-drivers libvulkan1 python3-matplotlib python3-numpy python3-dev "$@"; do
     dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || need+=("$pkg")
 done
 if [ ${#need[@]} -gt 0 ]; then

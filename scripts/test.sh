@@ -4,5 +4,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
+bash scripts/build_plugin.sh    # the lbmdem module for YADE (maturin), installed and import-checked
 source scripts/env.sh
 cargo test --release --workspace "$@"
