@@ -172,3 +172,30 @@ fn a_killed_yade_ends_its_server_within_5_s_without_leftovers() {
     }
     assert_eq!(protocol::transport::session_leftovers(&session).expect("list"), Vec::<String>::new());
 }
+
+#[test]
+fn yade_runs_the_user_script_which_starts_the_server_itself() {
+    // What a user types: `yade scripts/capillary_pair.py`; no server is started by hand.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("pair");
+    let o = Command::new("yade")
+        .args(["-n", "-x"])
+        .arg(repo().join("scripts/capillary_pair.py"))
+        .arg("--out")
+        .arg(&out)
+        .args(["--iterations", "40"])
+        .current_dir("/")
+        .env("LBMDEM_SERVER", env!("CARGO_BIN_EXE_lbm-server"))
+        .output()
+        .expect("yade");
+    assert!(o.status.success(), "yade failed:\n{}\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("pair.csv")).expect("pair.csv");
+    let rows: Vec<Vec<f64>> = csv.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().expect("number")).collect()).collect();
+    assert_eq!(rows.len(), 4);
+    // The bridge pulls: attractive force on grain 0 (+x), and the gap closes.
+    assert!(rows.iter().all(|r| r[3] > 0.0), "{csv}");
+    assert!(rows.windows(2).all(|w| w[1][1] < w[0][1]), "gap does not close: {csv}");
+    for f in ["history.csv", "grains.csv", "server.log"] {
+        assert!(out.join(f).exists(), "the server wrote no {f}");
+    }
+}
