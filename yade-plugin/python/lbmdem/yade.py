@@ -92,13 +92,17 @@ class Coupling:
         atexit.register(self.close)
 
     def gather(self):
-        """Flat position, velocity and angular-velocity lists of the coupled spheres."""
+        """Flat position, velocity and angular-velocity lists of the coupled spheres.
+
+        Components are indexed: ``list.extend(Vector3)`` ends each vector's iteration in an
+        IndexError raised through Boost.Python and is ~9x slower (scripts/bench_coupling.py)."""
         pos, vel, ang = [], [], []
         for b in self.bodies:
             s = b.state
-            pos.extend(s.pos)
-            vel.extend(s.vel)
-            ang.extend(s.angVel)
+            p, v, w = s.pos, s.vel, s.angVel
+            pos += (p[0], p[1], p[2])
+            vel += (v[0], v[1], v[2])
+            ang += (w[0], w[1], w[2])
         return pos, vel, ang
 
     def exchange(self):
