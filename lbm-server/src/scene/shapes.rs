@@ -26,7 +26,10 @@ pub fn signed_distance_m(shape: &Shape, p: [f64; 3], period: [Option<f64>; 3]) -
             radius_m - d2.sqrt()
         }
         Shape::Box { min_m, max_m, .. } => {
-            let q: [f64; 3] = std::array::from_fn(|a| (min_m[a] - p[a]).max(p[a] - max_m[a]));
+            let q: [f64; 3] = std::array::from_fn(|a| {
+                let x = nearest_image(p[a], 0.5 * (min_m[a] + max_m[a]), period[a]);
+                (min_m[a] - x).max(x - max_m[a])
+            });
             if q.iter().all(|&v| v <= 0.0) {
                 -q.iter().copied().fold(f64::NEG_INFINITY, f64::max)
             } else {
@@ -34,10 +37,21 @@ pub fn signed_distance_m(shape: &Shape, p: [f64; 3], period: [Option<f64>; 3]) -
             }
         }
         Shape::Slab { axis, min_m, max_m, .. } => {
-            let x = p[axis.index()];
+            let a = axis.index();
+            let x = nearest_image(p[a], 0.5 * (min_m + max_m), period[a]);
             -(min_m - x).max(x - max_m)
         }
         Shape::Fill { .. } => f64::INFINITY,
+    }
+}
+
+/// The periodic image of coordinate `x` nearest to `centre` (x itself on a bounded axis),
+/// so that a slab or box reaching across a periodic face has a smooth profile on both
+/// sides of it (without this the profile jumped there and the run blew up).
+fn nearest_image(x: f64, centre: f64, period: Option<f64>) -> f64 {
+    match period {
+        Some(l) => x - l * ((x - centre) / l).round(),
+        None => x,
     }
 }
 
@@ -81,5 +95,14 @@ mod tests {
         assert!((signed_distance_m(&b, [3.0, 2.0, 2.0], none) + 1.0).abs() < 1e-12);
         let sl = Shape::Slab { axis: Axis::Z, min_m: 1.0, max_m: 3.0, kind: ShapeKind::Bubble };
         assert!((signed_distance_m(&sl, [0.0, 0.0, 1.25], none) - 0.25).abs() < 1e-12);
+        // Periodic axis of length 4: the nearer face counts, through the wrap or not.
+        // z = 0.25 is 0.75 from the face at 1 (1.25 from the one at 3 through the wrap)...
+        let wrap = [None, None, Some(4.0)];
+        assert!((signed_distance_m(&sl, [0.0, 0.0, 0.25], wrap) + 0.75).abs() < 1e-12);
+        // ...and 0.75 from the face at 3.5 of this slab, through the wrap (1.75 directly).
+        let far = Shape::Slab { axis: Axis::Z, min_m: 2.0, max_m: 3.5, kind: ShapeKind::Drop };
+        assert!((signed_distance_m(&far, [0.0, 0.0, 0.25], wrap) + 0.75).abs() < 1e-12);
+        let bx = Shape::Box { min_m: [0.0, 0.0, 2.0], max_m: [1.0, 1.0, 3.5], kind: ShapeKind::Drop };
+        assert!((signed_distance_m(&bx, [0.5, 0.5, 0.25], wrap) + 0.75).abs() < 1e-12);
     }
 }
