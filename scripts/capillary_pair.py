@@ -51,7 +51,7 @@ kind = "drop"
 [[materials]]
 contact_angle_deg = 25
 [guards]
-max_mass_drift = 10   # grains moving into water lose it (docs/validation.md section 7)
+max_mass_drift = 10   # the water books overcount for moving wet grains (docs/validation.md section 7)
 """
 
 O.reset()

@@ -19,15 +19,18 @@ GAP = 40e-6
 A = (240e-6 - R - GAP / 2, 120e-6, 120e-6)
 B = (240e-6 + R + GAP / 2, 120e-6, 120e-6)
 DRY = (240e-6, 300e-6, 120e-6)
-# Grains moving into the bridge cover wet nodes, and that water leaves the phase field
-# instead of being pushed aside (the open defect of docs/validation.md section 7; here the
-# books drift by about +45 % as the pair closes 4 lu). The drift guard is therefore off in
-# this test, which checks the DEM side; the drift is reported in the result.
+# The water books (water + covered - uncovered, what the drift guard checks) overcount for
+# grains moving through an interface: the moving-wall flux of phi already pushes the
+# covered water back into the fluid (docs/validation.md section 7). Here they drift by
+# about +45 % while the water volume itself changes by a few per cent, so the guard is off
+# in this test, which checks the DEM side; both numbers are in the result.
 scene = common.fluid(SIZE, water=[((240e-6, 120e-6, 120e-6), 55e-6)], drift=float(os.environ.get("LBMDEM_DRIFT", "10")))
 ids = common.dem([(A, R), (B, R), (DRY, R)], young=1e6, damping=0.0)
 out = sys.argv[2] if len(sys.argv) > 2 else None
 c = couple(scene, substeps=1, out_dir=out, diagnostics_every=10)
 O.dt = 0.5 * utils.PWaveTimeStep()
+O.run(1, True)
+water0 = c.last["water_volume"]
 
 
 def gap():
@@ -55,7 +58,8 @@ result = {
     "dry_force_max": max(math.sqrt(sum(x * x for x in h["dry"])) for h in history),
     "bridge_force_max": max(abs(h["fx0"]) for h in history),
     "dry_wetted_max": max(h["dry_wet"] for h in history),
-    "water_change_rel": c.last["water_change_rel"],
+    "water_books_change_rel": c.last["water_change_rel"],
+    "water_volume_change_rel": c.last["water_volume"] / water0 - 1.0,
     "lbm_steps": c.last["lbm_steps_total"],
     "dem_dt": O.dt,
     "history": history,

@@ -1,9 +1,9 @@
 //! `lbmdem._native`: the Rust half of the `lbmdem` Python module (pyo3, abi3 >= 3.11).
 //!
-//! For now it holds what the coupling code will build on: the protocol version, the error
-//! type, and the search for the `lbm-server` executable. The iceoryx2 client that exchanges
-//! grain states for loads with `lbm-server serve` is the bridge issue's work and is not here.
-//! `_gather_bench` is a measurement aid (scripts/bench_yade_gather.py), not an API.
+//! It holds `Bridge` (bridge.rs: one coupled session with `lbm-server serve` over
+//! iceoryx2), the protocol version, the error type, and the search for the `lbm-server`
+//! executable. `_gather_bench` is a measurement aid (scripts/bench_yade_gather.py), not an
+//! API.
 
 mod bridge;
 
