@@ -199,3 +199,28 @@ fn yade_runs_the_user_script_which_starts_the_server_itself() {
         assert!(out.join(f).exists(), "the server wrote no {f}");
     }
 }
+
+#[test]
+fn ctrl_c_during_a_wait_raises_keyboard_interrupt_at_once_and_stops_the_server() {
+    // Plain /usr/bin/python3 with lbmdem.Bridge: the wait releases the GIL (another thread
+    // keeps ticking) and keeps Python's signal handling (SIGINT -> KeyboardInterrupt).
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("result.json");
+    let o = Command::new("/usr/bin/python3")
+        .arg(repo().join("tests/yade/interrupt.py"))
+        .arg(&out)
+        .current_dir("/")
+        .env("LBMDEM_SERVER", env!("CARGO_BIN_EXE_lbm-server"))
+        .output()
+        .expect("python3");
+    let text = std::fs::read_to_string(&out)
+        .unwrap_or_else(|_| panic!("no result: {}\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr)));
+    let r: serde_json::Value = serde_json::from_str(&text).expect("json");
+    assert_eq!(r["raised"], "KeyboardInterrupt", "{r}");
+    // Within a wait slice (0.1 s) plus the kill; allow for a loaded machine.
+    assert!(r["seconds_to_raise"].as_f64().unwrap() < 1.0, "{r}");
+    // The other thread ticks every 10 ms; with the GIL held it would not tick at all.
+    assert!(r["ticks_while_waiting"].as_u64().unwrap() >= 30, "{r}");
+    assert_eq!(r["bridge_open"], false);
+    assert_eq!(r["server_gone"], true, "{r}");
+}

@@ -16,7 +16,7 @@ use crate::error::{ipc, ProtocolError};
 use crate::handshake::{Accepted, ControlReply, ControlRequest, Hello};
 use crate::names::{self, Channel};
 use crate::wire::{GrainLoad, GrainState, ReplyHeader, StepHeader};
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -257,10 +257,16 @@ impl Common {
                 }
                 None => SLICE,
             };
-            self.woken.timed_wait(|_| {}, slice).map_err(|e| ipc("waiting for the peer", e))?;
+            // A signal (Ctrl-C in the host) interrupts the wait: look at once, so that the
+            // hook lets the host handle it.
+            let interrupted = match self.woken.timed_wait(|_| {}, slice) {
+                Ok(_) => false,
+                Err(ListenerWaitError::InterruptSignal) => true,
+                Err(e) => return Err(ipc("waiting for the peer", e)),
+            };
             // Wake-ups without data (a port of the peer opening or closing) must not put off
             // the liveness check.
-            if checked.elapsed() >= SLICE {
+            if interrupted || checked.elapsed() >= SLICE {
                 if let Some(v) = poll(self)? {
                     return Ok(v);
                 }

@@ -113,7 +113,8 @@ impl Bridge {
     /// exception for an interrupt), closing the session: after it nothing is certain.
     fn fail(&mut self, e: ProtocolError, during: &str) -> PyErr {
         let signal = self.lock().signal.take();
-        self.shutdown(Duration::from_secs(1));
+        // The server is dead, failing, or busy with the interval we gave up on: no grace.
+        self.shutdown(Duration::ZERO);
         match (e, signal) {
             (ProtocolError::Interrupted, Some(py_err)) => py_err,
             (e, _) => LbmdemError::new_err(format!("{during}: {e}")),

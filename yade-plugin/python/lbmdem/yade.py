@@ -108,7 +108,6 @@ class Coupling:
     def exchange(self):
         """One coupling step (the PyRunner calls it every ``substeps`` iterations)."""
         import time
-        from yade import Vector3
 
         O = self.O
         t0 = time.perf_counter()
@@ -125,8 +124,9 @@ class Coupling:
                               f"half an LBM step ({self.bridge.dt} s)")
         setF, setT = O.forces.setPermF, O.forces.setPermT
         for j, i in enumerate(self.ids):
-            setF(i, Vector3(f[3 * j], f[3 * j + 1], f[3 * j + 2]))
-            setT(i, Vector3(tq[3 * j], tq[3 * j + 1], tq[3 * j + 2]))
+            # Tuples convert to Vector3 in C++: 2x cheaper than building Vector3s here.
+            setF(i, (f[3 * j], f[3 * j + 1], f[3 * j + 2]))
+            setT(i, (tq[3 * j], tq[3 * j + 1], tq[3 * j + 2]))
         t3 = time.perf_counter()
         self.exchanges += 1
         self.last = info
