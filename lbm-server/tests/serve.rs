@@ -226,6 +226,9 @@ fn bad_requests_get_clear_errors() {
     assert!(m.contains("evaporate") && m.contains("not implemented"), "{m}");
     let m = refused_step("back", |h, _| h.time_s = -1.0);
     assert!(m.contains("went backwards"), "{m}");
+    // 30 m/s is Mach 0.75 here (sound speed 23 m/s at dx 10 um, dt 0.25 us).
+    let m = refused_step("fast", |_, g| g[1].velocity[0] = 30.0);
+    assert!(m.contains("grain 101") && m.contains("max_mach"), "{m}");
 }
 
 #[test]

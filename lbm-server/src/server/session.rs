@@ -242,13 +242,23 @@ impl Session {
                 // As scene::grains::to_lattice: node coordinate of the centre.
                 centre[a] = q / units.dx_m - 0.5 + geo.offset[a] as f64;
             }
-            out.push(Sphere {
-                centre,
-                radius,
-                material: was.material,
-                velocity: units.to_lattice3(Quantity::Velocity, s.velocity),
-                omega: units.to_lattice3(Quantity::AngularVelocity, s.angular_velocity),
-            })
+            let velocity = units.to_lattice3(Quantity::Velocity, s.velocity);
+            let omega = units.to_lattice3(Quantity::AngularVelocity, s.angular_velocity);
+            // The same bound as a scene's prescribed motion (scene::grains::validate): a
+            // surface faster than the Mach guard would wreck the fluid before the next check.
+            let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            let mach = (norm(velocity) + norm(omega) * radius) * 3f64.sqrt();
+            let max_mach = self.scene.file.guards.max_mach;
+            if !(mach <= max_mach) {
+                return Err(format!(
+                    "grain {id} (index {i}): surface speed |v| + |omega| R = {:.4e} m/s is Mach {mach:.4}, above \
+                     guards.max_mach = {max_mach} of the fluid (sound speed {:.4e} m/s): the DEM time step or the \
+                     motion is too fast for this lattice",
+                    units.velocity_m_s(mach / 3f64.sqrt()),
+                    units.velocity_m_s(1.0 / 3f64.sqrt())
+                ));
+            }
+            out.push(Sphere { centre, radius, material: was.material, velocity, omega })
         }
         Ok(out)
     }
