@@ -314,8 +314,9 @@ fn a_killed_server_ends_the_client_wait_within_5_s() {
 }
 
 /// The child half of `a_killed_client_ends_the_server`: connect, ask for a long interval,
-/// and wait to be killed.
+/// and wait to be killed. Not a test of its own (ignored; run only as that child).
 #[test]
+#[ignore = "the client child process of a_killed_client_ends_the_server_within_5_s_without_leftovers"]
 fn client_process() {
     let Ok(s) = std::env::var("LBMDEM_TEST_CLIENT") else { return };
     let (mut c, acc) = connect(&s, &hello(&s));
@@ -332,7 +333,7 @@ fn a_killed_client_ends_the_server_within_5_s_without_leftovers() {
     let s = session("killclient");
     let server = spawn(&s);
     let mut client = Process::new(std::env::current_exe().expect("exe"))
-        .args(["--exact", "client_process", "--nocapture"])
+        .args(["--exact", "client_process", "--nocapture", "--ignored"])
         .env("LBMDEM_TEST_CLIENT", &s)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
