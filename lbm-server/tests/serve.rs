@@ -282,7 +282,7 @@ fn bad_handshakes_are_refused_with_the_reason() {
         change(&mut h);
         let (_c, r) = connect(&s, &h);
         match r {
-            Err(ProtocolError::Unexpected(m)) => assert!(m.contains("refused") && m.contains(want), "{tag}: {m}"),
+            Err(ProtocolError::Refused(m)) => assert!(m.contains(want), "{tag}: {m}"),
             other => panic!("{tag}: expected a refusal, got {other:?}"),
         }
         let (status, _) = finish(server, Duration::from_secs(10));

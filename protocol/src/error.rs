@@ -22,6 +22,8 @@ pub enum ProtocolError {
     Timeout { what: String, seconds: f64 },
     #[error("interrupted by a termination signal")]
     Interrupted,
+    #[error("the server refused the session: {0}")]
+    Refused(String),
     #[error("unexpected message: {0}")]
     Unexpected(String),
 }

@@ -442,7 +442,7 @@ impl ClientLink {
     }
 
     /// Send the hello (again every slice until the server's subscriber has it) and wait
-    /// for the answer. A refusal is `Unexpected` with the server's reason.
+    /// for the answer. A refusal is `Refused` with the server's reason.
     pub fn handshake(&mut self, hello: &Hello, deadline: Duration, hook: Hook) -> Result<Accepted, ProtocolError> {
         let message = ControlRequest::Hello(Box::new(hello.clone()));
         let mut sent = false;
@@ -461,7 +461,7 @@ impl ClientLink {
             ControlReply::Refused { reason } => {
                 // Let the server go (it waits for this before exiting).
                 let _ = self.common.send_control(&ControlRequest::Goodbye { reason: "refused".into() });
-                Err(ProtocolError::Unexpected(format!("the server refused the session: {reason}")))
+                Err(ProtocolError::Refused(reason))
             }
             ControlReply::Bye => Err(ProtocolError::Unexpected("the server said bye during the handshake".into())),
         }

@@ -279,7 +279,7 @@ impl Bridge {
                 let log = bridge.log_path.clone();
                 let err = bridge.fail(e, "lbm-server did not accept the session");
                 // A refusal's reason says it all; other failures also quote the server's log.
-                if !err.is_instance_of::<LbmdemError>(py) || err.to_string().contains("refused") {
+                if !err.is_instance_of::<LbmdemError>(py) || err.to_string().contains("refused the session") {
                     Err(err)
                 } else {
                     Err(LbmdemError::new_err(format!("{}; {}", err.value(py), tail(&log))))
