@@ -224,3 +224,26 @@ fn ctrl_c_during_a_wait_raises_keyboard_interrupt_at_once_and_stops_the_server()
     assert_eq!(r["bridge_open"], false);
     assert_eq!(r["server_gone"], true, "{r}");
 }
+
+#[test]
+fn bad_input_raises_lbmdem_errors_that_say_what_and_where() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("result.json");
+    let o = Command::new("/usr/bin/python3")
+        .arg(repo().join("tests/yade/refused.py"))
+        .arg(&out)
+        .current_dir("/")
+        .env("LBMDEM_SERVER", env!("CARGO_BIN_EXE_lbm-server"))
+        .output()
+        .expect("python3");
+    let text = std::fs::read_to_string(&out)
+        .unwrap_or_else(|_| panic!("no result: {}\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr)));
+    let r: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let refused = r["refused"].as_str().unwrap_or_default();
+    assert!(refused.contains("refused the session") && refused.contains("contact_angle_deg"), "{refused}");
+    let count = r["count"].as_str().unwrap_or_default();
+    assert!(count.contains("3 numbers for 2 grains") && count.contains("cannot change"), "{count}");
+    assert_eq!(r["after"]["lbm_steps"], 1);
+    assert_eq!(r["after"]["forces"], 6);
+    assert_eq!(r["open_after_close"], false);
+}
