@@ -100,8 +100,10 @@ fn yade_free_spheres_are_pulled_into_contact_and_rest_and_a_dry_one_feels_nothin
     let f0 = vec3(&r["forces"][0]);
     let f1 = vec3(&r["forces"][1]);
     assert!(f0[0] > 0.0 && f1[0] < 0.0 && (f0[0] + f1[0]).abs() < 0.05 * f0[0], "{f0:?} {f1:?}");
-    // The dry sphere: never wetted, and only the weak drag of the flow the pair drives
-    // (and the interface tails of docs/validation.md section 6): under 5 % of the bridge.
+    // The dry sphere: never wetted, so nothing capillary acts on it; what it feels is the
+    // pressure field the moving pair drives through this weakly compressible fluid (sound
+    // speed 23 m/s here) and the interface tails of docs/validation.md section 6: measured
+    // 1.5e-7 to 3.5e-7 N against a bridge force of 1.06e-5 N. Bound: 5 % of the bridge.
     let dry = r["dry_force_max"].as_f64().unwrap();
     let bridge = r["bridge_force_max"].as_f64().unwrap();
     assert!(r["dry_wetted_max"].as_f64().unwrap() < 0.01, "dry sphere wetted: {}", r["dry_wetted_max"]);
