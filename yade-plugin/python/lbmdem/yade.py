@@ -114,6 +114,13 @@ class Coupling:
         pos, vel, ang = self.gather()
         t1 = time.perf_counter()
         advance = self.substeps * O.dt
+        if self.exchanges == 0 and advance < 0.5 * self.bridge.dt:
+            # Legal (the fluid clock catches up exchange by exchange), but most exchanges
+            # then pay for the force integration without any fluid step.
+            import warnings
+            warnings.warn(f"lbmdem: an exchange covers {advance:.3e} s, less than half an LBM step "
+                          f"({self.bridge.dt:.3e} s): most exchanges will do no fluid step; use "
+                          f"substeps >= {math.ceil(self.bridge.dt / O.dt)}", stacklevel=2)
         k = self.diagnostics_every
         flags = 1 if (k and self.exchanges % k == 0) else 0
         f, tq, info = self.bridge.exchange(O.time, advance, pos, vel, ang, flags=flags, dem_iteration=O.iter)
