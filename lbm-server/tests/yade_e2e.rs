@@ -34,7 +34,12 @@ fn yade(script: &str, out: &std::path::Path, extra: &[&str]) -> Command {
 fn run_json(script: &str, extra: &[&str]) -> serde_json::Value {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("result.json");
-    let o = yade(script, &out, extra).output().unwrap_or_else(|e| panic!("cannot run yade ({e}): install it (apt-get install yade)"));
+    let child = yade(script, &out, extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot run yade ({e}): install it (apt-get install yade)"));
+    let o = output_within(child, Duration::from_secs(900));
     let text = std::fs::read_to_string(&out).unwrap_or_else(|_| {
         panic!(
             "{script} wrote no result; yade exited {}\nstdout:\n{}\nstderr:\n{}",
@@ -44,6 +49,28 @@ fn run_json(script: &str, extra: &[&str]) -> serde_json::Value {
         )
     });
     serde_json::from_str(&text).expect("result JSON")
+}
+
+/// The child's output, or a panic (after killing it and the server it started) if it runs
+/// longer than `limit`.
+fn output_within(mut child: Child, limit: Duration) -> std::process::Output {
+    let t = Instant::now();
+    while child.try_wait().expect("try_wait").is_none() {
+        if t.elapsed() > limit {
+            let pid = child.id();
+            // The server is its child: kill it too (it would also notice its parent's death).
+            let _ = Command::new("pkill").args(["-9", "-P", &pid.to_string()]).status();
+            let _ = child.kill();
+            let o = child.wait_with_output().expect("output");
+            panic!(
+                "still running after {limit:?}; stdout:\n{}\nstderr:\n{}",
+                String::from_utf8_lossy(&o.stdout),
+                String::from_utf8_lossy(&o.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().expect("output")
 }
 
 fn vec3(v: &serde_json::Value) -> [f64; 3] {
@@ -208,13 +235,17 @@ fn ctrl_c_during_a_wait_raises_keyboard_interrupt_at_once_and_stops_the_server()
     // keeps ticking) and keeps Python's signal handling (SIGINT -> KeyboardInterrupt).
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("result.json");
-    let o = Command::new("/usr/bin/python3")
+    let child = Command::new("/usr/bin/python3")
         .arg(repo().join("tests/yade/interrupt.py"))
         .arg(&out)
         .current_dir("/")
         .env("LBMDEM_SERVER", env!("CARGO_BIN_EXE_lbm-server"))
-        .output()
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
         .expect("python3");
+    // A missed interrupt would leave it computing an hour-long interval: bound the wait.
+    let o = output_within(child, Duration::from_secs(60));
     let text = std::fs::read_to_string(&out)
         .unwrap_or_else(|_| panic!("no result: {}\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr)));
     let r: serde_json::Value = serde_json::from_str(&text).expect("json");

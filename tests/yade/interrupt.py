@@ -12,6 +12,11 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
 import common
 import lbmdem
 
+# Python installs its KeyboardInterrupt handler only if SIGINT was not ignored when it
+# started, and a shell ignores SIGINT in background jobs (as CI may run this): install it
+# here, so the test is about lbmdem keeping Python's handler, not about how we were started.
+signal.signal(signal.SIGINT, signal.default_int_handler)
+
 R = 60e-6
 centres = [(95e-6, 120e-6, 120e-6), (225e-6, 120e-6, 120e-6)]
 scene = common.fluid((320e-6, 240e-6, 240e-6), water=[((160e-6, 120e-6, 120e-6), 50e-6)])
