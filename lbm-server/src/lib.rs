@@ -6,6 +6,7 @@
 //! `cpu` (f64, readable, the oracle) and `gpu` (wgpu + WGSL, f32, fast); both implement
 //! `solver::Solver` and are built from one `grid::Setup`.
 
+pub mod analysis;
 pub mod bench;
 pub mod cpu;
 pub mod gpu;
