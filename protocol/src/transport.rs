@@ -120,15 +120,22 @@ fn make_node(name: &str, signals: SignalHandlingMode) -> Result<Node<Svc>, Proto
     Ok(node)
 }
 
-fn bytes_pub(node: &Node<Svc>, session: &str, c: Channel) -> Result<Publisher<Svc, [u8], ()>, ProtocolError> {
-    let s = node
-        .service_builder(&service_name(session, c)?)
+fn bytes_service(
+    node: &Node<Svc>,
+    session: &str,
+    c: Channel,
+) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [u8], ()>, ProtocolError> {
+    node.service_builder(&service_name(session, c)?)
         .publish_subscribe::<[u8]>()
         .max_publishers(1)
         .max_subscribers(1)
         .open_or_create()
-        .map_err(|e| ipc(format!("opening {c:?}"), e))?;
-    s.publisher_builder()
+        .map_err(|e| ipc(format!("opening {c:?}"), e))
+}
+
+fn bytes_pub(node: &Node<Svc>, session: &str, c: Channel) -> Result<Publisher<Svc, [u8], ()>, ProtocolError> {
+    bytes_service(node, session, c)?
+        .publisher_builder()
         .initial_max_slice_len(4096)
         .allocation_strategy(AllocationStrategy::PowerOfTwo)
         .create()
@@ -136,14 +143,7 @@ fn bytes_pub(node: &Node<Svc>, session: &str, c: Channel) -> Result<Publisher<Sv
 }
 
 fn bytes_sub(node: &Node<Svc>, session: &str, c: Channel) -> Result<Subscriber<Svc, [u8], ()>, ProtocolError> {
-    let s = node
-        .service_builder(&service_name(session, c)?)
-        .publish_subscribe::<[u8]>()
-        .max_publishers(1)
-        .max_subscribers(1)
-        .open_or_create()
-        .map_err(|e| ipc(format!("opening {c:?}"), e))?;
-    s.subscriber_builder().create().map_err(|e| ipc(format!("creating the subscriber of {c:?}"), e))
+    bytes_service(node, session, c)?.subscriber_builder().create().map_err(|e| ipc(format!("creating the subscriber of {c:?}"), e))
 }
 
 macro_rules! typed_service {
@@ -189,7 +189,49 @@ struct Common {
     peer_seen: bool,
 }
 
+/// Which end of a session.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Role {
+    Server,
+    Client,
+}
+
 impl Common {
+    /// The node, control ports and wake-up events of one end; `typed` ports are the ends'.
+    fn open(session: &str, role: Role) -> Result<Common, ProtocolError> {
+        names::check_session(session)?;
+        let server = role == Role::Server;
+        let (own, peer_node) = if server {
+            (names::server_node(session), names::client_node(session))
+        } else {
+            (names::client_node(session), names::server_node(session))
+        };
+        // The server handles SIGINT/SIGTERM (a wait ends with `Interrupted`); the client
+        // installs no handler, so that its host (Python) keeps its own.
+        let signals = if server { SignalHandlingMode::HandleTerminationRequests } else { SignalHandlingMode::Disabled };
+        let node = make_node(&own, signals)?;
+        let (out, inn) = if server {
+            (Channel::ControlReply, Channel::ControlRequest)
+        } else {
+            (Channel::ControlRequest, Channel::ControlReply)
+        };
+        let (notify, listen) =
+            if server { (Channel::WakeClient, Channel::WakeServer) } else { (Channel::WakeServer, Channel::WakeClient) };
+        let control_out = bytes_pub(&node, session, out)?;
+        let control_in = bytes_sub(&node, session, inn)?;
+        let (wake_peer, woken) = event_ports(&node, session, notify, listen)?;
+        Ok(Common {
+            peer: if server { "DEM client" } else { "lbm-server" },
+            peer_node,
+            node,
+            control_out,
+            control_in,
+            wake_peer,
+            woken,
+            peer_seen: false,
+        })
+    }
+
     fn send_control<T: serde::Serialize>(&self, message: &T) -> Result<usize, ProtocolError> {
         let bytes = codec::encode(message)?;
         let sample = self.control_out.loan_slice_uninit(bytes.len()).map_err(|e| ipc("loaning a control message", e))?;
@@ -294,35 +336,18 @@ pub struct ServerLink {
 impl ServerLink {
     /// Create the server's node and ports. SIGINT/SIGTERM end a wait with `Interrupted`.
     pub fn open(session: &str) -> Result<ServerLink, ProtocolError> {
-        names::check_session(session)?;
-        let node = make_node(&names::server_node(session), SignalHandlingMode::HandleTerminationRequests)?;
-        let control_out = bytes_pub(&node, session, Channel::ControlReply)?;
-        let control_in = bytes_sub(&node, session, Channel::ControlRequest)?;
-        let step_in = typed_service!(node, session, Channel::StepRequest, GrainState, StepHeader)
+        let common = Common::open(session, Role::Server)?;
+        let step_in = typed_service!(common.node, session, Channel::StepRequest, GrainState, StepHeader)
             .subscriber_builder()
             .create()
             .map_err(|e| ipc("creating the step subscriber", e))?;
-        let reply_out = typed_service!(node, session, Channel::StepReply, GrainLoad, ReplyHeader)
+        let reply_out = typed_service!(common.node, session, Channel::StepReply, GrainLoad, ReplyHeader)
             .publisher_builder()
             .initial_max_slice_len(1024)
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .create()
             .map_err(|e| ipc("creating the reply publisher", e))?;
-        let (wake_peer, woken) = event_ports(&node, session, Channel::WakeClient, Channel::WakeServer)?;
-        Ok(ServerLink {
-            common: Common {
-                peer: "DEM client",
-                peer_node: names::client_node(session),
-                node,
-                control_out,
-                control_in,
-                wake_peer,
-                woken,
-                peer_seen: false,
-            },
-            step_in,
-            reply_out,
-        })
+        Ok(ServerLink { common, step_in, reply_out })
     }
 
     /// Wait for the client's hello. A message that is not a hello, or one of another
@@ -409,36 +434,18 @@ impl ClientLink {
     /// Create the client's node and ports; the server may start before or after. iceoryx2
     /// installs no signal handler here, so the host (Python) keeps its own.
     pub fn open(session: &str) -> Result<ClientLink, ProtocolError> {
-        names::check_session(session)?;
-        let node = make_node(&names::client_node(session), SignalHandlingMode::Disabled)?;
-        let control_out = bytes_pub(&node, session, Channel::ControlRequest)?;
-        let control_in = bytes_sub(&node, session, Channel::ControlReply)?;
-        let step_out = typed_service!(node, session, Channel::StepRequest, GrainState, StepHeader)
+        let common = Common::open(session, Role::Client)?;
+        let step_out = typed_service!(common.node, session, Channel::StepRequest, GrainState, StepHeader)
             .publisher_builder()
             .initial_max_slice_len(1024)
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .create()
             .map_err(|e| ipc("creating the step publisher", e))?;
-        let reply_in = typed_service!(node, session, Channel::StepReply, GrainLoad, ReplyHeader)
+        let reply_in = typed_service!(common.node, session, Channel::StepReply, GrainLoad, ReplyHeader)
             .subscriber_builder()
             .create()
             .map_err(|e| ipc("creating the reply subscriber", e))?;
-        let (wake_peer, woken) = event_ports(&node, session, Channel::WakeServer, Channel::WakeClient)?;
-        Ok(ClientLink {
-            common: Common {
-                peer: "lbm-server",
-                peer_node: names::server_node(session),
-                node,
-                control_out,
-                control_in,
-                wake_peer,
-                woken,
-                peer_seen: false,
-            },
-            step_out,
-            reply_in,
-            grains: 0,
-        })
+        Ok(ClientLink { common, step_out, reply_in, grains: 0 })
     }
 
     /// Send the hello (again every slice until the server's subscriber has it) and wait
