@@ -352,8 +352,8 @@ pub fn validate(inputs: &[GrainInput], f: &SceneFile, geo: &Geometry, units: &Un
             }
         }
         let omega_lu = units.to_lattice3(Quantity::AngularVelocity, g.angular_velocity_rad_s);
-        let speed = norm(v_lu) + norm(omega_lu) * r;
-        let mach = speed * 3f64.sqrt();
+        let mach = surface_mach(v_lu, omega_lu, r);
+        let speed = mach / 3f64.sqrt();
         if mach > max_mach {
             return Err(grain_err(
                 src.place(Field::Whole),
@@ -398,6 +398,17 @@ pub fn validate(inputs: &[GrainInput], f: &SceneFile, geo: &Geometry, units: &Un
     Ok(())
 }
 
+/// Node coordinate along axis `a` of a centre `q_m` metres from the fluid origin (see the
+/// module docs).
+pub fn node_coordinate(geo: &Geometry, dx_m: f64, a: usize, q_m: f64) -> f64 {
+    q_m / dx_m - 0.5 + geo.offset[a] as f64
+}
+
+/// Mach number of a grain's fastest surface point, (|v| + |omega| R) sqrt 3 (lattice units).
+pub fn surface_mach(velocity_lu: [f64; 3], omega_lu: [f64; 3], radius_lu: f64) -> f64 {
+    (norm(velocity_lu) + norm(omega_lu) * radius_lu) * 3f64.sqrt()
+}
+
 /// The grains in lattice units at step 0 (see `at_step`). `wall_materials` is the number of
 /// wall faces: grain material i is lattice material wall_materials + i.
 pub fn to_lattice(inputs: &[GrainInput], geo: &Geometry, units: &Units, wall_materials: usize) -> Vec<Sphere> {
@@ -407,7 +418,7 @@ pub fn to_lattice(inputs: &[GrainInput], geo: &Geometry, units: &Units, wall_mat
         .map(|gi| {
             let g = &gi.grain;
             Sphere {
-                centre: std::array::from_fn(|a| g.centre_m[a] / dx - 0.5 + geo.offset[a] as f64),
+                centre: std::array::from_fn(|a| node_coordinate(geo, dx, a, g.centre_m[a])),
                 radius: g.radius_m / dx,
                 material: wall_materials as u32 + g.material,
                 velocity: units.to_lattice3(Quantity::Velocity, g.velocity_m_s),

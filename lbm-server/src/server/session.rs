@@ -239,15 +239,13 @@ impl Session {
                         self.origin_m[a] + size[a]
                     ));
                 }
-                // As scene::grains::to_lattice: node coordinate of the centre.
-                centre[a] = q / units.dx_m - 0.5 + geo.offset[a] as f64;
+                centre[a] = crate::scene::grains::node_coordinate(geo, units.dx_m, a, q);
             }
             let velocity = units.to_lattice3(Quantity::Velocity, s.velocity);
             let omega = units.to_lattice3(Quantity::AngularVelocity, s.angular_velocity);
             // The same bound as a scene's prescribed motion (scene::grains::validate): a
             // surface faster than the Mach guard would wreck the fluid before the next check.
-            let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-            let mach = (norm(velocity) + norm(omega) * radius) * 3f64.sqrt();
+            let mach = crate::scene::grains::surface_mach(velocity, omega, radius);
             let max_mach = self.scene.file.guards.max_mach;
             if !(mach <= max_mach) {
                 return Err(format!(
