@@ -7,9 +7,8 @@
 //! The client of the "killed client" test is this test binary itself, re-run as a child
 //! (`LBMDEM_TEST_CLIENT`), so that it can be killed with SIGKILL.
 
-use lbm_server::output::grains::GrainTable;
-use lbm_server::scene::Scene;
-use lbm_server::solver::{make_solver, Backend};
+mod common;
+
 use protocol::handshake::{Accepted, GrainSpec, Hello, Layout};
 use protocol::transport::{no_hook, session_leftovers, ClientLink, PeerState};
 use protocol::wire::{Command, GrainLoad, GrainState, ReplyHeader, StepHeader, Status};
@@ -128,20 +127,6 @@ fn request(c: &mut ClientLink, key: u64, seq: u64, t: f64, advance: f64, g: &[Gr
     c.wait_reply(Some(Duration::from_secs(300)), &mut no_hook, |h, l| (*h, l.to_vec())).expect("reply")
 }
 
-/// The same scene standalone: the hello's TOML with the grains as [[grains]].
-fn standalone_loads(steps: u64) -> GrainTable {
-    let mut text = FLUID.to_string();
-    for c in CENTRES {
-        text += &format!("[[grains]]\ncentre_m = [{:e}, {:e}, {:e}]\nradius_m = {RADIUS:e}\n", c[0], c[1], c[2]);
-    }
-    text += "[output]\nsteps = 1\n";
-    let scene = Scene::from_toml_str(&text).expect("scene");
-    let mut solver = make_solver(&scene.setup(), Backend::from_env()).expect("solver");
-    solver.advance(steps).expect("advance");
-    let loads = solver.grain_loads().expect("loads");
-    GrainTable::from_loads(&loads, solver.grains(), &scene.units, scene.geometry.origin_m()).expect("table")
-}
-
 #[test]
 fn served_forces_equal_the_standalone_run_and_the_clock_follows_the_dem() {
     let s = session("same");
@@ -172,7 +157,7 @@ fn served_forces_equal_the_standalone_run_and_the_clock_follows_the_dem() {
     let (status, err) = finish(server, Duration::from_secs(10));
     assert!(status.success(), "server failed: {err}");
 
-    let want = standalone_loads(total);
+    let want = common::standalone_loads(FLUID, &CENTRES, RADIUS, total);
     let got = last.expect("replies");
     for i in 0..2 {
         assert_eq!(got[i].id, 100 + i as u64);

@@ -11,9 +11,8 @@
 //!
 //! Without YADE on the machine the tests fail with a message saying so (CI installs it).
 
-use lbm_server::output::grains::GrainTable;
-use lbm_server::scene::Scene;
-use lbm_server::solver::{make_solver, Backend};
+mod common;
+
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -83,18 +82,8 @@ fn yade_fixed_bridge_gets_the_standalone_force() {
     let steps = r["lbm_steps"].as_u64().expect("steps");
     assert!((r["fluid_time"].as_f64().unwrap() - r["dem_time"].as_f64().unwrap()).abs() <= 0.5 * r["dt_lbm"].as_f64().unwrap());
     // The same scene standalone, the grains as [[grains]].
-    let mut text = r["scene"].as_str().expect("scene").to_string();
-    let radius = r["radius"].as_f64().unwrap();
-    for c in r["centres"].as_array().expect("centres") {
-        let c = vec3(c);
-        text += &format!("[[grains]]\ncentre_m = [{:e}, {:e}, {:e}]\nradius_m = {radius:e}\n", c[0], c[1], c[2]);
-    }
-    text += "[output]\nsteps = 1\n";
-    let scene = Scene::from_toml_str(&text).expect("scene");
-    let mut solver = make_solver(&scene.setup(), Backend::from_env()).expect("solver");
-    solver.advance(steps).expect("advance");
-    let loads = solver.grain_loads().expect("loads");
-    let want = GrainTable::from_loads(&loads, solver.grains(), &scene.units, scene.geometry.origin_m()).expect("table");
+    let centres: Vec<[f64; 3]> = r["centres"].as_array().expect("centres").iter().map(vec3).collect();
+    let want = common::standalone_loads(r["scene"].as_str().expect("scene"), &centres, r["radius"].as_f64().unwrap(), steps);
     for i in 0..2 {
         let got = vec3(&r["received"][i]);
         let applied = vec3(&r["applied"][i]);

@@ -191,3 +191,19 @@ impl Drop for Timer {
         println!("[{}: {:.1} s on {:?}]", self.1, self.secs(), backend());
     }
 }
+
+/// The loads after `steps` steps of a scene run standalone: `fluid_toml` (no grains, no
+/// output) with equal grains of `radius` (m) at `centres` (m) as [[grains]]. What a coupled
+/// run of the same scene must reproduce (tests/serve.rs, tests/yade_e2e.rs).
+pub fn standalone_loads(fluid_toml: &str, centres: &[[f64; 3]], radius: f64, steps: u64) -> lbm_server::output::grains::GrainTable {
+    let mut text = fluid_toml.to_string();
+    for c in centres {
+        text += &format!("[[grains]]\ncentre_m = [{:e}, {:e}, {:e}]\nradius_m = {radius:e}\n", c[0], c[1], c[2]);
+    }
+    text += "[output]\nsteps = 1\n";
+    let scene = lbm_server::scene::Scene::from_toml_str(&text).expect("scene");
+    let mut solver = make_solver(&scene.setup(), Backend::from_env()).expect("solver");
+    solver.advance(steps).expect("advance");
+    let loads = solver.grain_loads().expect("loads");
+    lbm_server::output::grains::GrainTable::from_loads(&loads, solver.grains(), &scene.units, scene.geometry.origin_m()).expect("table")
+}
