@@ -33,7 +33,7 @@ HERE = os.path.dirname(os.path.abspath(sys.argv[0]))
 sys.path.insert(0, os.path.join(HERE, "..", "tests", "yade"))
 import common  # noqa: E402  (fluid scene text and the DEM scene of the e2e scripts)
 from yade import O  # noqa: E402
-from lbmdem.yade import couple  # noqa: E402
+from lbmdem.yade import couple, gather as lbmdem_gather  # noqa: E402
 
 DX = 10e-6
 R_LU = 2.0
@@ -72,22 +72,10 @@ def gather_comprehension(bodies):
             [c for b in bodies for c in b.state.angVel])
 
 
-def gather_index(bodies):
-    """One loop, components indexed: p = s.pos; pos += (p[0], p[1], p[2])."""
-    pos, vel, ang = [], [], []
-    for b in bodies:
-        s = b.state
-        p, v, w = s.pos, s.vel, s.angVel
-        pos += (p[0], p[1], p[2])
-        vel += (v[0], v[1], v[2])
-        ang += (w[0], w[1], w[2])
-    return pos, vel, ang
-
-
 VARIANTS = [
     ("extend: pos.extend(s.pos)", gather_extend),
     ("comprehension: [c for b .. for c in b.state.pos]", gather_comprehension),
-    ("index: pos += (p[0], p[1], p[2])", gather_index),
+    ("index: pos += (p[0], p[1], p[2]) (lbmdem.yade.gather, as installed)", lbmdem_gather),
 ]
 
 
@@ -137,14 +125,13 @@ def bench(n, exchanges):
     for name, f in VARIANTS:
         assert f(c.bodies) == ref, name
         variants.append({"variant": name, "ms": 1e3 * time_call(lambda: f(c.bodies))})
-    installed = 1e3 * time_call(c.gather)
     c.close()
     return {
         "grains": n, "box_nodes": side, "spacing_lu": a, "radius_lu": R_LU, "grain_ids": len(ids),
         "startup_s": startup, "exchanges": len(runs), "zero_step_exchanges": len(kept),
         "median_ms": {k: 1e3 * v for k, v in med.items()}, "mean_ms": {k: 1e3 * v for k, v in mean.items()},
         "total_ms": 1e3 * total, "per_grain_us": 1e6 * total / n,
-        "gather_variants": variants, "installed_gather_ms": installed,
+        "gather_variants": variants,
     }
 
 
@@ -170,13 +157,12 @@ def main():
         print(f"| {r['grains']:,} | {m['gather']:.3f} | {m['ipc']:.3f} ({m['conv']:.3f}) | {m['server']:.3f} | "
               f"{m['apply']:.3f} | {r['total_ms']:.3f} | {r['per_grain_us']:.2f} |")
     print()
-    print("Gather variants (ms per gather, min of 5 means; installed = Coupling.gather as installed):")
+    print("Gather variants (ms per gather, min of 5 means):")
     names = [v["variant"] for v in results[0]["gather_variants"]]
-    print("| grains | " + " | ".join(names) + " | installed |")
-    print("|---" * (len(names) + 2) + "|")
+    print("| grains | " + " | ".join(names) + " |")
+    print("|---" * (len(names) + 1) + "|")
     for r in results:
-        print(f"| {r['grains']:,} | " + " | ".join(f"{v['ms']:.3f}" for v in r["gather_variants"])
-              + f" | {r['installed_gather_ms']:.3f} |")
+        print(f"| {r['grains']:,} | " + " | ".join(f"{v['ms']:.3f}" for v in r["gather_variants"]) + " |")
     for r in results:
         vs = r["gather_variants"]
         best = min(vs, key=lambda v: v["ms"])

@@ -38,6 +38,21 @@ def _scene_text(scene):
         raise LbmdemError(f"cannot read the scene {scene!r}: {e}") from None
 
 
+def gather(bodies):
+    """Flat position, velocity and angular-velocity lists [x0, y0, z0, x1, ...] of bodies.
+
+    Components are indexed: ``list.extend(Vector3)`` ends each vector's iteration in an
+    IndexError raised through Boost.Python and is ~9x slower (scripts/bench_coupling.py)."""
+    pos, vel, ang = [], [], []
+    for b in bodies:
+        s = b.state
+        p, v, w = s.pos, s.vel, s.angVel
+        pos += (p[0], p[1], p[2])
+        vel += (v[0], v[1], v[2])
+        ang += (w[0], w[1], w[2])
+    return pos, vel, ang
+
+
 class Coupling:
     """A YADE scene coupled to lbm-server (see the module docs); made by ``couple``."""
 
@@ -92,18 +107,8 @@ class Coupling:
         atexit.register(self.close)
 
     def gather(self):
-        """Flat position, velocity and angular-velocity lists of the coupled spheres.
-
-        Components are indexed: ``list.extend(Vector3)`` ends each vector's iteration in an
-        IndexError raised through Boost.Python and is ~9x slower (scripts/bench_coupling.py)."""
-        pos, vel, ang = [], [], []
-        for b in self.bodies:
-            s = b.state
-            p, v, w = s.pos, s.vel, s.angVel
-            pos += (p[0], p[1], p[2])
-            vel += (v[0], v[1], v[2])
-            ang += (w[0], w[1], w[2])
-        return pos, vel, ang
+        """Flat position, velocity and angular-velocity lists of the coupled spheres."""
+        return gather(self.bodies)
 
     def exchange(self):
         """One coupling step (the PyRunner calls it every ``substeps`` iterations)."""
