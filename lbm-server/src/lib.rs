@@ -14,6 +14,7 @@ pub mod grid;
 pub mod lattice;
 pub mod particles;
 pub mod physics;
+pub mod process;
 pub mod reference;
 pub mod solver;
 pub mod output;

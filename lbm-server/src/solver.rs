@@ -54,13 +54,16 @@ pub struct Diagnostics {
     /// to these two: water_volume - uncovered + covered stays at its initial value.
     pub water_covered: f64,
     pub water_uncovered: f64,
+    /// Water (lu^3) added by interface shifts (condensation positive, evaporation
+    /// negative) since the start.
+    pub water_shifted: f64,
 }
 
 impl Diagnostics {
-    /// The water volume with the covering and uncovering by moving grains undone: the
-    /// quantity the solver conserves.
+    /// The water volume with the covering and uncovering by moving grains and the
+    /// interface shifts undone: the quantity the solver conserves.
     pub fn conserved_water(&self) -> f64 {
-        self.water_volume - self.water_uncovered + self.water_covered
+        self.water_volume - self.water_uncovered + self.water_covered - self.water_shifted
     }
 }
 
@@ -139,6 +142,11 @@ pub trait Solver {
     fn set_grains(&mut self, grains: &[Sphere]) -> anyhow::Result<()>;
     /// Force and torque on every grain in the current state (particles::loads).
     fn grain_loads(&mut self) -> anyhow::Result<Vec<GrainLoad>>;
+    /// Shift the interface by `dxi` lattice units along its normal (paper eqs. 8-9,
+    /// process::shift): dxi > 0 condenses, dxi < 0 evaporates; |dxi| above W/4 is refused
+    /// (it would push phi out of [0, 1]). Returns
+    /// the water added (lu^3), which also goes to Diagnostics::water_shifted.
+    fn shift_interface(&mut self, dxi: f64) -> anyhow::Result<f64>;
 }
 
 /// Which implementation runs the update.

@@ -13,7 +13,7 @@ use iceoryx2::prelude::ZeroCopySend;
 /// One grain as the DEM sees it at the start of the exchange interval.
 #[repr(C)]
 #[derive(ZeroCopySend, Clone, Copy, Debug, Default, PartialEq)]
-#[type_name("lbmdem.GrainState.v1")]
+#[type_name("lbmdem.GrainState.v2")]
 pub struct GrainState {
     /// The DEM's body id; must match the handshake's id at this index.
     pub id: u64,
@@ -30,7 +30,7 @@ pub struct GrainState {
 /// The fluid's load on one grain at the end of the exchange interval.
 #[repr(C)]
 #[derive(ZeroCopySend, Clone, Copy, Debug, Default, PartialEq)]
-#[type_name("lbmdem.GrainLoad.v1")]
+#[type_name("lbmdem.GrainLoad.v2")]
 pub struct GrainLoad {
     pub id: u64,
     /// Force (N): pressure, viscous stress and the contact-line pull (paper eq. 7).
@@ -47,9 +47,10 @@ pub struct GrainLoad {
 pub enum Command {
     /// Only advance the fluid.
     None = 0,
-    /// Shift the interface into the water by `command_amount` lattice units (paper eqs. 8-9).
+    /// Shift every interface into the water by `command_amount` lattice units (paper eqs.
+    /// 8-9), spread over the coming LBM steps in sub-shifts (`ReplyHeader::shift_pending_lu`).
     Evaporate = 1,
-    /// Shift the interface into the air by `command_amount` lattice units.
+    /// Shift every interface into the air by `command_amount` lattice units.
     Condense = 2,
 }
 
@@ -77,13 +78,17 @@ impl Command {
 pub const FLAG_DIAGNOSTICS: u32 = 1;
 /// Request flag: write a VTK frame of the fields after the interval (needs an output folder).
 pub const FLAG_FRAME: u32 = 2;
+/// Request flag: analyse the water after the interval (saturation, suction, clusters, air
+/// bubbles, interface area and motion; the `analysis_*` and water-state fields of the
+/// reply). It reads the fields back: ask at a low cadence.
+pub const FLAG_ANALYSIS: u32 = 4;
 /// All request flags this version knows; any other bit is refused.
-pub const KNOWN_FLAGS: u32 = FLAG_DIAGNOSTICS | FLAG_FRAME;
+pub const KNOWN_FLAGS: u32 = FLAG_DIAGNOSTICS | FLAG_FRAME | FLAG_ANALYSIS;
 
 /// Header of a step request.
 #[repr(C)]
 #[derive(ZeroCopySend, Clone, Copy, Debug, Default, PartialEq)]
-#[type_name("lbmdem.StepHeader.v1")]
+#[type_name("lbmdem.StepHeader.v2")]
 pub struct StepHeader {
     /// The session key from the handshake reply (catches a crossed session).
     pub session_key: u64,
@@ -123,7 +128,7 @@ pub const MESSAGE_BYTES: usize = 512;
 /// Header of a step reply.
 #[repr(C)]
 #[derive(ZeroCopySend, Clone, Copy, Debug, PartialEq)]
-#[type_name("lbmdem.ReplyHeader.v1")]
+#[type_name("lbmdem.ReplyHeader.v2")]
 pub struct ReplyHeader {
     pub session_key: u64,
     /// The request's sequence number.
@@ -148,6 +153,39 @@ pub struct ReplyHeader {
     pub max_mach: f64,
     /// Wall time the server spent advancing the fluid and integrating loads (s).
     pub server_wall_s: f64,
+    /// Interface shift still to be applied after this interval (lattice units, positive
+    /// for condensation), and the water the shifts of this interval added (m^3).
+    pub shift_pending_lu: f64,
+    pub water_shifted_m3: f64,
+    /// 1 when the water analysis below was computed for this reply (FLAG_ANALYSIS), 0 when
+    /// it is the last one (all zero before the first).
+    pub analysis_fresh: u64,
+    /// LBM step of the analysis.
+    pub analysis_step: u64,
+    /// Degree of saturation: sum of phi over pore (fluid) nodes / pore nodes.
+    pub saturation: f64,
+    /// Matric suction by paper eq. 10 (Pa): volume-weighted over the water clusters with
+    /// bulk nodes; NaN without bulk air or without such a cluster.
+    pub suction_pa: f64,
+    /// Mean pressure over bulk air (Pa, the lattice's pressure scale; NaN without bulk air).
+    pub air_pressure_pa: f64,
+    /// Water clusters (face-connected phi > 1/2 components, periodic where the box is).
+    pub water_clusters: u64,
+    /// Air bubbles: air components (phi <= 1/2) other than the largest.
+    pub air_bubbles: u64,
+    /// Share of the water in the largest cluster, and in clusters without bulk nodes
+    /// (left out of the suction).
+    pub largest_cluster_share: f64,
+    pub unresolved_share: f64,
+    /// Interface area, sum of (4/W) phi (1 - phi) dx^2 (m^2).
+    pub interface_area_m2: f64,
+    /// Mean distance the interfaces moved since the previous analysis (m; NaN at the
+    /// first), and the fluid time between the two (s): their ratio is the relaxation's
+    /// interface speed (process::relax).
+    pub interface_motion_m: f64,
+    pub motion_interval_s: f64,
+    /// Kinetic energy of the fluid (J) at the analysis.
+    pub kinetic_energy_j: f64,
     /// UTF-8 message, zero-padded: the error for `Status::Error`, else empty.
     pub message: [u8; MESSAGE_BYTES],
 }
@@ -166,6 +204,21 @@ impl Default for ReplyHeader {
             water_change_rel: 0.0,
             max_mach: 0.0,
             server_wall_s: 0.0,
+            shift_pending_lu: 0.0,
+            water_shifted_m3: 0.0,
+            analysis_fresh: 0,
+            analysis_step: 0,
+            saturation: 0.0,
+            suction_pa: f64::NAN,
+            air_pressure_pa: f64::NAN,
+            water_clusters: 0,
+            air_bubbles: 0,
+            largest_cluster_share: 0.0,
+            unresolved_share: 0.0,
+            interface_area_m2: 0.0,
+            interface_motion_m: f64::NAN,
+            motion_interval_s: 0.0,
+            kinetic_energy_j: 0.0,
             message: [0; MESSAGE_BYTES],
         }
     }
@@ -205,7 +258,7 @@ mod tests {
         assert_eq!(std::mem::size_of::<GrainState>(), 88);
         assert_eq!(std::mem::size_of::<GrainLoad>(), 64);
         assert_eq!(std::mem::size_of::<StepHeader>(), 64);
-        assert_eq!(std::mem::size_of::<ReplyHeader>(), 80 + MESSAGE_BYTES);
+        assert_eq!(std::mem::size_of::<ReplyHeader>(), 200 + MESSAGE_BYTES);
         for a in [
             std::mem::align_of::<GrainState>(),
             std::mem::align_of::<GrainLoad>(),

@@ -11,8 +11,9 @@
 use crate::LbmdemError;
 use protocol::handshake::{Accepted, GrainSpec, Hello};
 use protocol::transport::{node_state, ClientLink};
-use protocol::wire::{GrainState, StepHeader, Status};
+use protocol::wire::{Command as WireCommand, GrainState, StepHeader, Status};
 use protocol::ProtocolError;
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
@@ -292,8 +293,11 @@ impl Bridge {
     /// seconds, wait for the fluid to get there, and return `(forces, torques, info)`:
     /// flat lists [x0, y0, z0, x1, ...] in N and N m, same order as `ids`, and a dict of
     /// the reply's clock and diagnostics plus `exchange_wall_s` (the whole call) and
-    /// `server_wall_s` (the fluid work in it).
-    #[pyo3(signature = (time, advance, positions, velocities, angular_velocities, *, flags=0, dem_iteration=0))]
+    /// `server_wall_s` (the fluid work in it). `shift` (lattice units) queues an interface
+    /// shift (paper eqs. 8-9): negative evaporates, positive condenses; the server applies
+    /// it in sub-shifts over the coming steps (`info['shift_pending']` says what is left).
+    /// `flags` may add `FLAG_ANALYSIS` for the water state (`info['analysis']`).
+    #[pyo3(signature = (time, advance, positions, velocities, angular_velocities, *, flags=0, dem_iteration=0, shift=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn exchange<'py>(
         &mut self,
@@ -305,12 +309,23 @@ impl Bridge {
         angular_velocities: Vec<f64>,
         flags: u32,
         dem_iteration: u64,
+        shift: f64,
     ) -> PyResult<(Vec<f64>, Vec<f64>, Bound<'py, PyDict>)> {
         let started = Instant::now();
         let n = self.ids.len();
         if self.link.is_none() {
             return Err(LbmdemError::new_err(format!("session {} is closed", self.session)));
         }
+        if !shift.is_finite() {
+            return Err(PyValueError::new_err(format!("shift = {shift} lattice units is not finite")));
+        }
+        let command = if shift < 0.0 {
+            WireCommand::Evaporate
+        } else if shift > 0.0 {
+            WireCommand::Condense
+        } else {
+            WireCommand::None
+        };
         let p = flat3("positions", positions, n)?;
         let v = flat3("velocities", velocities, n)?;
         let w = flat3("angular_velocities", angular_velocities, n)?;
@@ -320,9 +335,9 @@ impl Bridge {
             dem_iteration,
             time_s: time,
             advance_s: advance,
-            command: 0,
+            command: command as u32,
             flags,
-            command_amount: 0.0,
+            command_amount: shift.abs(),
             grain_count: n as u64,
         };
         let (ids, radii) = (&self.ids, &self.radii);
@@ -389,6 +404,24 @@ impl Bridge {
         info.set_item("wetted_fraction", wet)?;
         info.set_item("server_wall_s", h.server_wall_s)?;
         info.set_item("exchange_wall_s", started.elapsed().as_secs_f64())?;
+        info.set_item("shift_pending", h.shift_pending_lu)?;
+        info.set_item("water_shifted", h.water_shifted_m3)?;
+        if h.analysis_fresh != 0 {
+            let a = PyDict::new(py);
+            a.set_item("step", h.analysis_step)?;
+            a.set_item("saturation", h.saturation)?;
+            a.set_item("suction", h.suction_pa)?;
+            a.set_item("air_pressure", h.air_pressure_pa)?;
+            a.set_item("clusters", h.water_clusters)?;
+            a.set_item("bubbles", h.air_bubbles)?;
+            a.set_item("largest_cluster_share", h.largest_cluster_share)?;
+            a.set_item("unresolved_share", h.unresolved_share)?;
+            a.set_item("interface_area", h.interface_area_m2)?;
+            a.set_item("interface_motion", h.interface_motion_m)?;
+            a.set_item("motion_interval", h.motion_interval_s)?;
+            a.set_item("kinetic_energy", h.kinetic_energy_j)?;
+            info.set_item("analysis", a)?;
+        }
         Ok((f, t, info))
     }
 

@@ -131,6 +131,9 @@ fn _gather_bench<'py>(
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PROTOCOL_VERSION", protocol::PROTOCOL_VERSION)?;
     m.add("LbmdemError", m.py().get_type::<LbmdemError>())?;
+    m.add("FLAG_DIAGNOSTICS", protocol::wire::FLAG_DIAGNOSTICS)?;
+    m.add("FLAG_FRAME", protocol::wire::FLAG_FRAME)?;
+    m.add("FLAG_ANALYSIS", protocol::wire::FLAG_ANALYSIS)?;
     m.add_function(wrap_pyfunction!(server_path, m)?)?;
     m.add_class::<bridge::Bridge>()?;
     m.add_function(wrap_pyfunction!(_gather_bench, m)?)?;

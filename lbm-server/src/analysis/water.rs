@@ -48,6 +48,12 @@ pub struct WaterState {
 }
 
 impl WaterState {
+    /// Air bubbles: the air components other than the largest, the main air body (PHYSICS.md;
+    /// in a periodic sample no air touches a reservoir, so the largest stands for it).
+    pub fn bubbles(&self) -> usize {
+        self.air_sizes.len().saturating_sub(1)
+    }
+
     /// Share of the water in the largest cluster.
     pub fn largest_cluster_share(&self) -> f64 {
         let max = self.clusters.iter().map(|c| c.volume).fold(0.0, f64::max);

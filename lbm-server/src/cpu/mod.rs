@@ -30,6 +30,7 @@ pub struct CpuSolver {
     faces: Lattice,
     water_covered: f64,
     water_uncovered: f64,
+    water_shifted: f64,
     phi: Vec<f64>,
     h: Vec<f64>,
     g: Vec<f64>,
@@ -86,6 +87,7 @@ impl CpuSolver {
             faces: Lattice::new(LatticeKind::D3Q7),
             water_covered: 0.0,
             water_uncovered: 0.0,
+            water_shifted: 0.0,
             phi,
             h_post: vec![0.0; h.len()],
             g_post: vec![0.0; g.len()],
@@ -549,6 +551,7 @@ impl Solver for CpuSolver {
         let mut d = Diagnostics::from_fields(&f, self.p.rho_l, self.p.rho_g, self.step);
         d.water_covered = self.water_covered;
         d.water_uncovered = self.water_uncovered;
+        d.water_shifted = self.water_shifted;
         Ok(d)
     }
 
@@ -592,5 +595,27 @@ impl Solver for CpuSolver {
 
     fn grain_loads(&mut self) -> anyhow::Result<Vec<GrainLoad>> {
         Ok((0..self.map.grains.len()).map(|h| GrainLoad::from_words(&self.load_words(h))).collect())
+    }
+
+    fn shift_interface(&mut self, dxi: f64) -> anyhow::Result<f64> {
+        crate::process::shift::check(dxi, self.p.width)?;
+        let (qh, qg) = (self.lh.q(), self.lg.q());
+        let mut added = 0.0;
+        for k in (0..self.dims.count()).filter(|&k| self.flags[k] == FLUID) {
+            // phi to the rest population, p* rescaled to keep p = p* rho cs2, as the GPU
+            // does (gpu/shaders/shift.wgsl says why).
+            let old = self.phi[k];
+            let dphi = crate::process::shift::increment(old, dxi, self.p.width);
+            self.h[k * qh] += dphi;
+            let cell = &mut self.g[k * qg..(k + 1) * qg];
+            let dp = cell.iter().sum::<f64>() * (self.p.density(old) / self.p.density(old + dphi) - 1.0);
+            for (g, w) in cell.iter_mut().zip(&self.lg.w) {
+                *g += w * dp;
+            }
+            added += dphi;
+        }
+        self.update_phi();
+        self.water_shifted += added;
+        Ok(added)
     }
 }

@@ -26,6 +26,7 @@ pub const COLLIDE: &str = include_str!("shaders/collide.wgsl");
 pub const OBSERVE: &str = include_str!("shaders/observe.wgsl");
 pub const FORCES: &str = include_str!("shaders/forces.wgsl");
 pub const REMAP: &str = include_str!("shaders/remap.wgsl");
+pub const SHIFT: &str = include_str!("shaders/shift.wgsl");
 
 /// Node flags on the device: the host flag (0 fluid, material + 1) in the low byte, the
 /// owning grain + 1 above it, so the moving bounce-back finds the wall velocity of a solid
@@ -143,7 +144,7 @@ pub fn prelude(dims: Dims, p: &LatticeParams, plan: &MemoryPlan) -> String {
     let _ = writeln!(s, "const PROBE_MIN: f32 = {};", f(crate::particles::PROBE_MIN));
     let _ = writeln!(s, "const LOAD_WORDS: u32 = {}u;", crate::particles::loads::LOAD_WORDS);
     let _ = writeln!(s, "const OWNER_SHIFT: u32 = {OWNER_SHIFT}u;\nconst EMPTY_SLOT: u32 = {EMPTY_SLOT}u;");
-    s += "struct Params { parity: u32, offset: u32, count: u32, nboundary: u32, moving: u32, ngrains: u32, pad0: u32, pad1: u32 }\n";
+    s += "struct Params { parity: u32, offset: u32, count: u32, nboundary: u32, moving: u32, ngrains: u32, amount: u32, pad1: u32 }\n";
     s += "@group(0) @binding(0) var<uniform> prm: Params;\n";
     s += "@group(0) @binding(1) var<storage, read_write> flags: array<u32>;\n";
     s += "@group(0) @binding(2) var<storage, read_write> phi: array<f32>;\n";

@@ -28,7 +28,9 @@ struct Params {
     nboundary: u32,
     moving: u32,
     ngrains: u32,
-    pad: [u32; 2],
+    /// A kernel's f32 argument as bits (the interface shift's dxi).
+    amount: u32,
+    pad: u32,
 }
 
 struct Pipelines {
@@ -41,6 +43,7 @@ struct Pipelines {
     cover: wgpu::ComputePipeline,
     refill: wgpu::ComputePipeline,
     settle: wgpu::ComputePipeline,
+    shift: wgpu::ComputePipeline,
 }
 
 /// Boundary-list slots of one segment (walls, or one grain): first slot and capacity.
@@ -100,6 +103,8 @@ pub struct GpuSolver {
     ctx: Arc<GpuContext>,
     dims: Dims,
     flags: Vec<u32>,
+    /// Interface width W (lu), for the shift's bound.
+    width: f64,
     plan: MemoryPlan,
     pipes: Pipelines,
     /// Bind groups for even and odd steps, and for observation (its own uniform).
@@ -122,6 +127,7 @@ pub struct GpuSolver {
     pending: Vec<Remap>,
     water_covered: f64,
     water_uncovered: f64,
+    water_shifted: f64,
     step: u64,
     snapshot: Option<(Vec<wgpu::Buffer>, wgpu::Buffer, u64)>,
 }
@@ -322,7 +328,7 @@ impl GpuSolver {
         });
         let moving = map.grains.iter().any(|g| g.is_moving()) as u32;
         let ngrains = map.grains.len() as u32;
-        let mk = |parity: u32| Params { parity, offset: 0, count: 0, nboundary: nb, moving, ngrains, pad: [0; 2] };
+        let mk = |parity: u32| Params { parity, offset: 0, count: 0, nboundary: nb, moving, ngrains, amount: 0, pad: 0 };
         let uniform = |p: Params| {
             dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("params"),
@@ -363,6 +369,7 @@ impl GpuSolver {
         let m_observe = module("observe", prelude::OBSERVE);
         let m_forces = module("forces", prelude::FORCES);
         let m_remap = module("remap", prelude::REMAP);
+        let m_shift = module("shift", prelude::SHIFT);
         let pipe = |m: &wgpu::ShaderModule, entry: &str| {
             dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(entry),
@@ -383,6 +390,7 @@ impl GpuSolver {
             cover: pipe(&m_remap, "cover"),
             refill: pipe(&m_remap, "refill"),
             settle: pipe(&m_remap, "settle"),
+            shift: pipe(&m_shift, "shift"),
         };
         if let Some(e) = pollster::block_on(val.pop()) {
             return Err(GpuError::Runtime { what: "building kernels".into(), msg: e.to_string() });
@@ -396,6 +404,7 @@ impl GpuSolver {
         // The bind groups keep the uniform buffers alive.
         Ok(GpuSolver {
             dims,
+            width: setup.params.width,
             flags: setup.flags.clone(),
             plan,
             pipes,
@@ -416,6 +425,7 @@ impl GpuSolver {
             pending: Vec::new(),
             water_covered: 0.0,
             water_uncovered: 0.0,
+            water_shifted: 0.0,
             step: 0,
             snapshot: None,
             ctx,
@@ -490,7 +500,8 @@ impl GpuSolver {
             nboundary: self.nboundary,
             moving: self.map.grains.iter().any(|g| g.is_moving()) as u32,
             ngrains: self.map.grains.len() as u32,
-            pad: [0; 2],
+            amount: 0,
+            pad: 0,
         }
     }
 
@@ -715,6 +726,7 @@ impl Solver for GpuSolver {
             first_nonfinite: if nonfinite > 0 { Some(first as u64) } else { None },
             water_covered: self.water_covered,
             water_uncovered: self.water_uncovered,
+            water_shifted: self.water_shifted,
         })
     }
 
@@ -783,6 +795,30 @@ impl Solver for GpuSolver {
             self.apply_pending()?;
         }
         Ok(())
+    }
+
+    fn shift_interface(&mut self, dxi: f64) -> anyhow::Result<f64> {
+        crate::process::shift::check(dxi, self.width)?;
+        // The reduction's phase pass leaves phi of the current state in `phi`, which the
+        // shift reads; the books take the difference of the two reductions (f32 partial
+        // sums, f64 total).
+        let before = self.diagnostics()?.water_volume;
+        let mut p = self.params(self.parity() as u32, 0, self.dims.count() as u32);
+        p.amount = (dxi as f32).to_bits();
+        self.ctx.queue.write_buffer(&self.obs_uniform, 0, bytemuck::bytes_of(&p));
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            let (x, y) = dispatch_dims(self.dims.count() as u32);
+            pass.set_bind_group(0, &self.obs_group, &[]);
+            pass.set_pipeline(&self.pipes.shift);
+            pass.dispatch_workgroups(x, y, 1);
+        }
+        self.ctx.queue.submit([enc.finish()]);
+        self.wait("shifting the interface")?;
+        let added = self.diagnostics()?.water_volume - before;
+        self.water_shifted += added;
+        Ok(added)
     }
 
     fn grain_loads(&mut self) -> anyhow::Result<Vec<GrainLoad>> {

@@ -22,7 +22,7 @@ use crate::run::check_guards;
 use crate::solver::Backend;
 use protocol::handshake::ControlReply;
 use protocol::transport::{PeerState, Request, ServerLink};
-use protocol::wire::{GrainLoad, ReplyHeader, StepHeader, Status, FLAG_DIAGNOSTICS, FLAG_FRAME};
+use protocol::wire::{GrainLoad, ReplyHeader, StepHeader, Status, FLAG_ANALYSIS, FLAG_DIAGNOSTICS, FLAG_FRAME};
 use protocol::ProtocolError;
 use session::{Refusal, Session};
 use std::path::PathBuf;
@@ -151,9 +151,10 @@ fn step(
     alive: &mut dyn FnMut() -> Result<(), Refusal>,
 ) -> Result<(ReplyHeader, Vec<GrainLoad>), Refusal> {
     let started = Instant::now();
-    s.check_header(h, states.len())?;
+    let command = s.check_header(h, states.len())?;
     let spheres = s.spheres(states)?;
     let target = s.target_step(h)?;
+    s.queue_shift(command, h.command_amount);
     let from = s.solver.step_count();
     let n = s.advance(&spheres, target, alive)?;
     let table = s.table().map_err(|e| format!("integrating the grain loads at LBM step {target}: {e:#}"))?;
@@ -177,8 +178,13 @@ fn step(
         write_vti(&path, &fields, &s.scene.units, s.scene.geometry.origin_m(), time)
             .map_err(|e| format!("writing {}: {e}", path.display()))?;
     }
+    let analysed = h.flags & FLAG_ANALYSIS != 0;
+    if analysed {
+        s.analyse().map_err(|e| format!("analysing the water at LBM step {target}: {e:#}"))?;
+    }
     s.sequence = h.sequence;
     let mut reply = s.reply(h.sequence, n, fresh);
+    reply.analysis_fresh = analysed as u64;
     reply.server_wall_s = started.elapsed().as_secs_f64();
     Ok((reply, s.wire_loads(&table)))
 }

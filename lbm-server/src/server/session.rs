@@ -98,6 +98,27 @@ pub struct Session {
     /// Conserved water at the handshake (lattice units).
     pub initial_water: f64,
     pub last: Diagnostics,
+    /// Interface shift still to apply (lu, + condensation) and the step of the next
+    /// sub-shift (process::shift).
+    pub shift_pending: f64,
+    pub next_shift_step: u64,
+    /// Water the shifts of the current request added (lu^3).
+    pub shifted_now: f64,
+    /// The last water analysis, and the fields it was made from (for the interface motion).
+    pub analysis: Option<Analysis>,
+}
+
+/// One water analysis (FLAG_ANALYSIS), lattice units.
+pub struct Analysis {
+    pub step: u64,
+    pub state: crate::analysis::water::WaterState,
+    pub area: f64,
+    /// Mean interface displacement since the previous analysis (None at the first) and the
+    /// steps between the two.
+    pub motion: Option<f64>,
+    pub interval: u64,
+    pub kinetic_energy: f64,
+    fields: crate::solver::Fields,
 }
 
 impl Session {
@@ -125,6 +146,10 @@ impl Session {
             sequence: 0,
             initial_water: last.conserved_water(),
             last,
+            shift_pending: 0.0,
+            next_shift_step: 0,
+            shifted_now: 0.0,
+            analysis: None,
             scene,
             solver,
             key,
@@ -172,11 +197,16 @@ impl Session {
         }
         let command = Command::from_code(h.command).ok_or_else(|| format!("unknown command code {}", h.command))?;
         if command != Command::None {
-            return Err(format!(
-                "command {} is not implemented by this server (lbm-server {})",
-                command.name(),
-                env!("CARGO_PKG_VERSION")
-            ));
+            // Any positive total is safe: it is applied in sub-shifts of 0.1 lu, each inside
+            // the W/4 bound (process::shift). More than the box is a mistake, not a request.
+            let span = self.scene.dims().as_array().into_iter().max().unwrap_or(1) as f64;
+            if !(h.command_amount > 0.0 && h.command_amount <= span) {
+                return Err(format!(
+                    "command {} needs an interface shift command_amount in (0, {span}] lattice units, got {}",
+                    command.name(),
+                    h.command_amount
+                ));
+            }
         }
         if !(h.time_s.is_finite() && h.advance_s.is_finite() && h.advance_s >= 0.0) {
             return Err(format!("time_s = {} and advance_s = {} must be finite, advance_s >= 0", h.time_s, h.advance_s));
@@ -275,8 +305,23 @@ impl Session {
         let moving = start.iter().any(|g| g.is_moving());
         let mut done = 0;
         let mut chunk = 8u64;
+        self.shifted_now = 0.0;
         while done < n {
-            let k = chunk.min(n - done);
+            let at_step = from + done;
+            // A pending interface shift goes in one sub-shift at a time (process::shift).
+            if self.shift_pending != 0.0 && at_step >= self.next_shift_step {
+                let d = crate::process::shift::next_sub_shift(self.shift_pending);
+                self.shifted_now += self.solver.shift_interface(d).map_err(|e| failed("shifting the interface", at_step, e))?;
+                self.shift_pending -= d;
+                if self.shift_pending.abs() < 1e-9 {
+                    self.shift_pending = 0.0;
+                }
+                self.next_shift_step = at_step + crate::process::shift::SUB_SHIFT_STEPS;
+            }
+            let mut k = chunk.min(n - done);
+            if self.shift_pending != 0.0 {
+                k = k.min(self.next_shift_step.saturating_sub(at_step).max(1));
+            }
             let t = Instant::now();
             if moving {
                 for j in done + 1..=done + k {
@@ -302,6 +347,32 @@ impl Session {
         Ok(n)
     }
 
+    /// Queue an interface shift from a request's command (checked by `check_header`).
+    pub fn queue_shift(&mut self, command: Command, amount: f64) {
+        match command {
+            Command::None => {}
+            Command::Evaporate => self.shift_pending -= amount,
+            Command::Condense => self.shift_pending += amount,
+        }
+    }
+
+    /// Analyse the water of the current state (fields read back).
+    pub fn analyse(&mut self) -> anyhow::Result<&Analysis> {
+        let fields = self.solver.fields()?;
+        let periodic = std::array::from_fn(|a| self.scene.geometry.periodic(a));
+        let width = self.scene.params.width;
+        let state = crate::analysis::water::water_state(&fields, periodic);
+        let area = crate::process::relax::interface_area(&fields, width);
+        let step = self.solver.step_count();
+        let (motion, interval) = match &self.analysis {
+            Some(a) => (Some(crate::process::relax::interface_motion(&a.fields, &fields, width)), step - a.step),
+            None => (None, 0),
+        };
+        let kinetic_energy = self.solver.diagnostics()?.kinetic_energy;
+        self.analysis = Some(Analysis { step, state, area, motion, interval, kinetic_energy, fields });
+        Ok(self.analysis.as_ref().expect("just set"))
+    }
+
     /// The loads and kinematics in SI, in handshake order.
     pub fn table(&mut self) -> anyhow::Result<GrainTable> {
         if self.ids.is_empty() {
@@ -323,11 +394,12 @@ impl Session {
             .collect()
     }
 
-    /// A reply header with the session's current clock and diagnostics.
+    /// A reply header with the session's current clock, diagnostics and last analysis
+    /// (`analysis_fresh` is the caller's to set).
     pub fn reply(&self, sequence: u64, steps: u64, fresh: bool) -> ReplyHeader {
         let d = &self.last;
         let u = &self.scene.units;
-        ReplyHeader {
+        let mut r = ReplyHeader {
             session_key: self.key,
             sequence,
             status: Status::Ok as u32,
@@ -338,7 +410,25 @@ impl Session {
             water_volume_m3: u.volume_m3(d.water_volume),
             water_change_rel: if self.initial_water > 0.0 { d.conserved_water() / self.initial_water - 1.0 } else { 0.0 },
             max_mach: crate::output::si::mach(d.max_speed),
+            shift_pending_lu: self.shift_pending,
+            water_shifted_m3: u.volume_m3(self.shifted_now),
             ..Default::default()
+        };
+        if let Some(a) = &self.analysis {
+            let w = &a.state;
+            r.analysis_step = a.step;
+            r.saturation = w.saturation;
+            r.suction_pa = w.suction.map_or(f64::NAN, |s| u.pressure_pa(s));
+            r.air_pressure_pa = w.air_pressure.map_or(f64::NAN, |p| u.pressure_pa(p));
+            r.water_clusters = w.clusters.len() as u64;
+            r.air_bubbles = w.bubbles() as u64;
+            r.largest_cluster_share = w.largest_cluster_share();
+            r.unresolved_share = if w.water_volume > 0.0 { w.unresolved_volume / w.water_volume } else { 0.0 };
+            r.interface_area_m2 = u.length_m(1.0).powi(2) * a.area;
+            r.interface_motion_m = a.motion.map_or(f64::NAN, |m| u.length_m(m));
+            r.motion_interval_s = u.time_s(a.interval as f64);
+            r.kinetic_energy_j = u.to_si(Quantity::Energy, a.kinetic_energy);
         }
+        r
     }
 }

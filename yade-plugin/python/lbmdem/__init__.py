@@ -7,10 +7,12 @@ re-exports its public names. ``lbmdem.yade.couple`` is the YADE helper.
                       for forces and torques over iceoryx2 shared memory (docs/protocol.md)
     PROTOCOL_VERSION  wire protocol version this build speaks (protocol::PROTOCOL_VERSION)
     LbmdemError       raised by lbmdem (a RuntimeError)
+    FLAG_*            request flags for Bridge.exchange: DIAGNOSTICS (reductions and guards),
+                      FRAME (a VTK frame), ANALYSIS (saturation, suction, clusters, bubbles)
     server_path()     the lbm-server executable: $LBMDEM_SERVER, else the copy in this package's
                       directory (put there by scripts/build_plugin.sh), else PATH
 """
 
-from ._native import PROTOCOL_VERSION, Bridge, LbmdemError, server_path
+from ._native import FLAG_ANALYSIS, FLAG_DIAGNOSTICS, FLAG_FRAME, PROTOCOL_VERSION, Bridge, LbmdemError, server_path
 
-__all__ = ["PROTOCOL_VERSION", "Bridge", "LbmdemError", "server_path"]
+__all__ = ["FLAG_ANALYSIS", "FLAG_DIAGNOSTICS", "FLAG_FRAME", "PROTOCOL_VERSION", "Bridge", "LbmdemError", "server_path"]

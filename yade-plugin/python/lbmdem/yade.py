@@ -16,13 +16,19 @@ after every exchange to be within half an LBM step of ``O.time + substeps * O.dt
 
 Because the loads are permanent forces, ``utils.getStress()`` (contacts only) does not see
 them.
+
+Requests ride on the next exchange: ``coupling.shift(dxi)`` queues an interface shift of
+``dxi`` lattice units (negative: evaporation, positive: condensation; paper eqs. 8-9),
+``coupling.analyse()`` asks for the water analysis (``coupling.analysis``: saturation,
+suction, clusters, bubbles, interface area and motion) and ``coupling.frame()`` for a VTK
+frame of the fields in ``out_dir``.
 """
 
 import atexit
 import math
 import os
 
-from ._native import Bridge, LbmdemError
+from ._native import FLAG_ANALYSIS, FLAG_DIAGNOSTICS, FLAG_FRAME, Bridge, LbmdemError
 
 __all__ = ["couple", "Coupling"]
 
@@ -82,6 +88,10 @@ class Coupling:
         self.diagnostics_every = diagnostics_every
         self.exchanges = 0
         self.last = None
+        #: The last water analysis (a dict, see ``analyse``), None before the first.
+        self.analysis = None
+        self._flags = 0
+        self._shift = 0.0
         #: Wall time (s) spent gathering states, in the exchange call, and applying loads.
         self.timing = {"gather_s": 0.0, "exchange_s": 0.0, "server_s": 0.0, "apply_s": 0.0}
         radii = [b.shape.radius for b in self.bodies]
@@ -127,8 +137,10 @@ class Coupling:
                           f"({self.bridge.dt:.3e} s): most exchanges will do no fluid step; use "
                           f"substeps >= {math.ceil(self.bridge.dt / O.dt)}", stacklevel=2)
         k = self.diagnostics_every
-        flags = 1 if (k and self.exchanges % k == 0) else 0
-        f, tq, info = self.bridge.exchange(O.time, advance, pos, vel, ang, flags=flags, dem_iteration=O.iter)
+        flags = self._flags | (FLAG_DIAGNOSTICS if (k and self.exchanges % k == 0) else 0)
+        shift, self._flags, self._shift = self._shift, 0, 0.0
+        f, tq, info = self.bridge.exchange(O.time, advance, pos, vel, ang, flags=flags, dem_iteration=O.iter,
+                                           shift=shift)
         t2 = time.perf_counter()
         want = O.time + advance
         if abs(info["fluid_time"] - want) > 0.5 * self.bridge.dt * (1 + 1e-9) + 1e-15 * abs(want):
@@ -142,12 +154,32 @@ class Coupling:
         t3 = time.perf_counter()
         self.exchanges += 1
         self.last = info
+        if "analysis" in info:
+            self.analysis = info["analysis"]
         self.forces, self.torques = f, tq
         tm = self.timing
         tm["gather_s"] += t1 - t0
         tm["exchange_s"] += t2 - t1
         tm["server_s"] += info["server_wall_s"]
         tm["apply_s"] += t3 - t2
+
+    def shift(self, dxi):
+        """Queue an interface shift of ``dxi`` lattice units for the next exchange (negative
+        evaporates, positive condenses). The server applies it in sub-shifts of 0.1 lu every
+        10 LBM steps; ``last['shift_pending']`` says how much is left."""
+        self._shift += float(dxi)
+
+    def analyse(self):
+        """Ask for the water analysis with the next exchange (it reads the fields back:
+        keep it to a low cadence). Afterwards ``analysis`` holds saturation, suction (Pa,
+        paper eq. 10), clusters, bubbles, largest_cluster_share, unresolved_share,
+        interface_area (m^2), interface_motion (m since the previous analysis, NaN at the
+        first), motion_interval (s), kinetic_energy (J) and step."""
+        self._flags |= FLAG_ANALYSIS
+
+    def frame(self):
+        """Ask for a VTK frame of the fields (out_dir/frame_<step>.vti) with the next exchange."""
+        self._flags |= FLAG_FRAME
 
     def force(self, body_id):
         """The last force (N) received for a body, as a tuple."""
