@@ -117,6 +117,25 @@ impl Diagnostics {
     }
 }
 
+/// A solver's whole state for a checkpoint (server::checkpoint): the raw populations in the
+/// backend's own storage (fixed-point h and f32 g on the GPU, in the AA layout of `step`; f64
+/// on the CPU), the water books, and the grains (kinematics and the centres their staircase
+/// was painted at), so that a solver built with the grains at `painted` and given this state
+/// continues bit for bit.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct SolverState {
+    /// "gpu" or "cpu": a state only goes back into the backend that wrote it.
+    pub backend: String,
+    pub step: u64,
+    /// water_covered, water_uncovered, water_shifted (lu^3).
+    pub books: [f64; 3],
+    pub buffers: Vec<Vec<u8>>,
+    pub grains: Vec<Sphere>,
+    pub painted: Vec<[f64; 3]>,
+    /// Repaints not yet applied (GPU: they wait for an even step).
+    pub pending: Vec<crate::particles::Remap>,
+}
+
 pub trait Solver {
     /// Advance by `n` time steps.
     fn advance(&mut self, n: u64) -> anyhow::Result<()>;
@@ -147,6 +166,24 @@ pub trait Solver {
     /// (it would push phi out of [0, 1]). Returns
     /// the water added (lu^3), which also goes to Diagnostics::water_shifted.
     fn shift_interface(&mut self, dxi: f64) -> anyhow::Result<f64>;
+    /// The whole state, for a checkpoint (`SolverState`).
+    fn save_state(&mut self) -> anyhow::Result<SolverState>;
+    /// Continue from a saved state. The solver must have been built from the same setup
+    /// with its grains at `state.painted`; sizes and backend are checked.
+    fn load_state(&mut self, state: SolverState) -> anyhow::Result<()>;
+}
+
+/// Check a state's backend and buffer sizes against what a solver holds.
+pub fn check_state(state: &SolverState, backend: &str, sizes: &[usize], grains: usize) -> anyhow::Result<()> {
+    anyhow::ensure!(state.backend == backend, "the checkpoint was written by the {} backend, this solver is {backend}", state.backend);
+    let got: Vec<usize> = state.buffers.iter().map(|b| b.len()).collect();
+    anyhow::ensure!(got == sizes, "the checkpoint's buffers have {got:?} bytes, this solver's {sizes:?}: a different grid or lattice");
+    anyhow::ensure!(
+        state.grains.len() == grains && state.painted.len() == grains,
+        "the checkpoint holds {} grains, this solver {grains}",
+        state.grains.len()
+    );
+    Ok(())
 }
 
 /// Which implementation runs the update.

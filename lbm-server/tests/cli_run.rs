@@ -191,6 +191,15 @@ impl Solver for Faulty {
     fn grain_loads(&mut self) -> anyhow::Result<Vec<lbm_server::particles::GrainLoad>> {
         self.inner.grain_loads()
     }
+    fn shift_interface(&mut self, dxi: f64) -> anyhow::Result<f64> {
+        self.inner.shift_interface(dxi)
+    }
+    fn save_state(&mut self) -> anyhow::Result<lbm_server::solver::SolverState> {
+        self.inner.save_state()
+    }
+    fn load_state(&mut self, state: lbm_server::solver::SolverState) -> anyhow::Result<()> {
+        self.inner.load_state(state)
+    }
 }
 
 fn run_faulty(fault: fn(&mut Diagnostics)) -> (tempfile::TempDir, Box<lbm_server::run::GuardFailure>, String) {

@@ -115,14 +115,11 @@ fn states(positions: &[[f64; 3]]) -> Vec<GrainState> {
 }
 
 fn request(c: &mut ClientLink, key: u64, seq: u64, t: f64, advance: f64, g: &[GrainState]) -> (ReplyHeader, Vec<GrainLoad>) {
-    let head = StepHeader {
-        session_key: key,
-        sequence: seq,
-        time_s: t,
-        advance_s: advance,
-        grain_count: g.len() as u64,
-        ..Default::default()
-    };
+    request_with(c, StepHeader { session_key: key, sequence: seq, time_s: t, advance_s: advance, ..Default::default() }, g)
+}
+
+fn request_with(c: &mut ClientLink, mut head: StepHeader, g: &[GrainState]) -> (ReplyHeader, Vec<GrainLoad>) {
+    head.grain_count = g.len() as u64;
     c.step(&head, |i| g[i]).expect("send step");
     c.wait_reply(Some(Duration::from_secs(300)), &mut no_hook, |h, l| (*h, l.to_vec())).expect("reply")
 }
@@ -208,7 +205,9 @@ fn bad_requests_get_clear_errors() {
     let m = refused_step("key", |h, _| h.session_key ^= 1);
     assert!(m.contains("crossed session"), "{m}");
     let m = refused_step("command", |h, _| h.command = Command::Evaporate as u32);
-    assert!(m.contains("evaporate") && m.contains("not implemented"), "{m}");
+    assert!(m.contains("evaporate") && m.contains("command_amount"), "{m}");
+    let m = refused_step("code", |h, _| h.command = 9);
+    assert!(m.contains("unknown command code 9"), "{m}");
     let m = refused_step("back", |h, _| h.time_s = -1.0);
     assert!(m.contains("went backwards"), "{m}");
     // 30 m/s is Mach 0.75 here (sound speed 23 m/s at dx 10 um, dt 0.25 us).
@@ -352,4 +351,121 @@ fn a_killed_client_ends_the_server_within_5_s_without_leftovers() {
 #[test]
 fn state_of_a_session_that_never_existed_is_absent() {
     assert_eq!(protocol::transport::node_state("lbmdem-server-never-was").expect("list"), PeerState::Absent);
+}
+
+/// An evaporation command shifts the interfaces in sub-shifts over the coming steps
+/// (water taken = interface area x dxi within 3 %, the area the mean of before and after), and
+/// the analysis reports one cluster holding all the water, the suction of eq. 10 and the
+/// interface area.
+#[test]
+fn served_evaporation_and_water_analysis() {
+    use protocol::wire::{FLAG_ANALYSIS, FLAG_DIAGNOSTICS};
+    let s = session("shift");
+    let server = spawn(&s);
+    // A drop big enough to hold bulk water (radius 8 lu) joins the grains.
+    let mut h = hello(&s);
+    h.scene_toml = h.scene_toml.replace("radius_m = 50e-6", "radius_m = 80e-6");
+    let (mut c, acc) = connect(&s, &h);
+    let acc = acc.expect("accepted");
+    let (key, dt) = (acc.session_key, acc.dt_s);
+    let g = states(&CENTRES);
+    let head = |seq: u64, t: f64, n: f64| StepHeader { session_key: key, sequence: seq, time_s: t * dt, advance_s: n * dt, ..Default::default() };
+    let (h, _) = request_with(&mut c, StepHeader { flags: FLAG_ANALYSIS | FLAG_DIAGNOSTICS, ..head(1, 0.0, 200.0) }, &g);
+    assert_eq!(h.status, Status::Ok as u32, "{}", h.message_text());
+    assert_eq!(h.analysis_fresh, 1);
+    assert_eq!(h.water_clusters, 1, "one bridge");
+    assert!((h.largest_cluster_share - 1.0).abs() < 1e-12);
+    assert!(h.interface_motion_m.is_nan(), "no previous analysis");
+    let (area, water) = (h.interface_area_m2, h.water_volume_m3);
+    assert!(area > 0.0 && h.saturation > 0.0 && h.suction_pa.is_finite(), "{h:?}");
+    // Evaporate 0.5 lu: 5 sub-shifts at steps 200, 210, ..., 240; ask for 25 steps first.
+    let ev = StepHeader { command: Command::Evaporate as u32, command_amount: 0.5, ..head(2, 200.0, 25.0) };
+    let (h, _) = request_with(&mut c, ev, &g);
+    assert_eq!(h.status, Status::Ok as u32, "{}", h.message_text());
+    assert!((h.shift_pending_lu + 0.2).abs() < 1e-9, "after 25 steps 3 of 5 sub-shifts are done: {}", h.shift_pending_lu);
+    let first = h.water_shifted_m3;
+    let (h, _) = request_with(&mut c, StepHeader { flags: FLAG_ANALYSIS | FLAG_DIAGNOSTICS, ..head(3, 225.0, 75.0) }, &g);
+    assert_eq!(h.status, Status::Ok as u32, "{}", h.message_text());
+    assert_eq!(h.shift_pending_lu, 0.0);
+    let shifted = first + h.water_shifted_m3;
+    // The area shrinks with the bridge during the shift: take the mean of before and after.
+    let want = -0.5 * (area + h.interface_area_m2) * 0.5 * DX;
+    println!("shifted {shifted:.4e} m^3, area x dxi {want:.4e} m^3; water {water:.4e} -> {:.4e}", h.water_volume_m3);
+    assert!((shifted / want - 1.0).abs() < 0.03, "shifted {shifted}, area x dxi {want}");
+    assert!((h.water_volume_m3 - (water + shifted)).abs() < 1e-4 * water, "the books: {} vs {}", h.water_volume_m3, water + shifted);
+    assert!(h.water_change_rel.abs() < 1e-5, "conserved water drifts by {}", h.water_change_rel);
+    assert!(h.interface_motion_m > 0.3 * DX, "the interfaces moved by {} m", h.interface_motion_m);
+    c.goodbye("test done", Duration::from_secs(10)).expect("goodbye");
+    let (status, err) = finish(server, Duration::from_secs(10));
+    assert!(status.success(), "server failed: {err}");
+}
+
+/// A session resumed from a checkpoint answers the next requests with the same loads, bit for
+/// bit, as the session that went on; a resume at the wrong DEM time is refused with the reason.
+#[test]
+fn a_resumed_session_continues_bit_for_bit() {
+    use protocol::wire::FLAG_CHECKPOINT;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let ckpt = dir.path().join("checkpoint.lbm").display().to_string();
+    // Grain 0 drifts slowly away, so that repaints and the moving walls are exercised.
+    let moving = |k: u64| -> Vec<GrainState> {
+        let mut g = states(&CENTRES);
+        g[0].position[0] -= 3e-7 * k as f64;
+        g[0].velocity[0] = -0.08;
+        g
+    };
+    let hello_at = |s: &str, resume: Option<(f64, u64)>| {
+        let mut h = hello(s);
+        h.out_dir = Some(dir.path().display().to_string());
+        // The water books overcount for moving wet grains (docs/validation.md section 7).
+        h.scene_toml += "[guards]\nmax_mass_drift = 10\n";
+        if let Some((t, k)) = resume {
+            h.resume_from = Some(ckpt.clone());
+            h.start_time_s = t;
+            for (spec, g) in h.grains.iter_mut().zip(moving(k)) {
+                spec.position_m = g.position;
+            }
+        }
+        h
+    };
+    // Requests `seqs` of 37 LBM steps each (numbered from 1 in every session).
+    let go = |tag: &str, h: Hello, seqs: std::ops::RangeInclusive<u64>, ckpt_at: u64| -> (Vec<Vec<GrainLoad>>, f64) {
+        let s = h.session.clone();
+        let server = spawn(&s);
+        let (mut c, acc) = connect(&s, &h);
+        let acc = acc.unwrap_or_else(|e| panic!("{tag}: {e}"));
+        let dt = acc.dt_s;
+        let mut out = Vec::new();
+        for (i, seq) in seqs.enumerate() {
+            let flags = if seq == ckpt_at { FLAG_CHECKPOINT } else { 0 };
+            let t = (seq - 1) as f64 * 37.0 * dt;
+            let hd = StepHeader { session_key: acc.session_key, sequence: i as u64 + 1, time_s: t, advance_s: 37.0 * dt, flags, ..Default::default() };
+            let (r, l) = request_with(&mut c, hd, &moving(seq));
+            assert_eq!(r.status, Status::Ok as u32, "{tag}: {}", r.message_text());
+            out.push(l);
+        }
+        c.goodbye("done", Duration::from_secs(10)).expect("goodbye");
+        let (status, err) = finish(server, Duration::from_secs(10));
+        assert!(status.success(), "{tag}: {err}");
+        (out, dt)
+    };
+    let (through, dt) = go("through", hello_at(&session("ck-a"), None), 1..=5, 2);
+    assert!(std::path::Path::new(&ckpt).exists());
+    // The checkpoint holds the fluid at the end of request 2: t = 74 dt.
+    let s = session("ck-c");
+    let server = spawn(&s);
+    let (_c, r) = connect(&s, &hello_at(&s, Some((10.0 * dt, 3))));
+    match r {
+        Err(ProtocolError::Refused(m)) => assert!(m.contains("cannot resume") && m.contains("resumes at"), "{m}"),
+        other => panic!("a resume at the wrong time was not refused: {other:?}"),
+    }
+    finish(server, Duration::from_secs(10));
+    let (resumed, _) = go("resumed", hello_at(&session("ck-b"), Some((74.0 * dt, 3))), 3..=5, 0);
+    assert_eq!((through.len(), resumed.len()), (5, 3));
+    for (a, b) in through[2..].iter().zip(&resumed) {
+        for (x, y) in a.iter().zip(b) {
+            assert_eq!(x.force, y.force, "grain {}: force after the restart", x.id);
+            assert_eq!(x.torque, y.torque, "grain {}: torque after the restart", x.id);
+        }
+    }
 }

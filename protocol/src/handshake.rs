@@ -91,6 +91,10 @@ pub struct Hello {
     /// position p is p - origin_m in the scene.
     pub origin_m: [f64; 3],
     pub grains: Vec<GrainSpec>,
+    /// A checkpoint the server wrote (FLAG_CHECKPOINT) to continue from: the fluid state
+    /// comes from it instead of the scene's initial water, and `start_time_s` must be the
+    /// DEM time of the checkpoint.
+    pub resume_from: Option<String>,
 }
 
 impl Hello {
@@ -108,6 +112,7 @@ impl Hello {
             start_time_s: 0.0,
             origin_m: [0.0; 3],
             grains,
+            resume_from: None,
         }
     }
 }

@@ -82,8 +82,12 @@ pub const FLAG_FRAME: u32 = 2;
 /// bubbles, interface area and motion; the `analysis_*` and water-state fields of the
 /// reply). It reads the fields back: ask at a low cadence.
 pub const FLAG_ANALYSIS: u32 = 4;
+/// Request flag: after the interval, write the whole fluid state to `checkpoint.lbm` in the
+/// output folder (written to a temporary file, then renamed: a run killed while writing
+/// keeps its previous checkpoint). `Hello::resume_from` continues from it.
+pub const FLAG_CHECKPOINT: u32 = 8;
 /// All request flags this version knows; any other bit is refused.
-pub const KNOWN_FLAGS: u32 = FLAG_DIAGNOSTICS | FLAG_FRAME | FLAG_ANALYSIS;
+pub const KNOWN_FLAGS: u32 = FLAG_DIAGNOSTICS | FLAG_FRAME | FLAG_ANALYSIS | FLAG_CHECKPOINT;
 
 /// Header of a step request.
 #[repr(C)]
@@ -169,9 +173,10 @@ pub struct ReplyHeader {
     pub suction_pa: f64,
     /// Mean pressure over bulk air (Pa, the lattice's pressure scale; NaN without bulk air).
     pub air_pressure_pa: f64,
-    /// Water clusters (face-connected phi > 1/2 components, periodic where the box is).
+    /// Water clusters: face-connected components of phi > 1/2 of at least 8 nodes, periodic
+    /// where the box is (lbm_server::analysis::water::MIN_COMPONENT_NODES).
     pub water_clusters: u64,
-    /// Air bubbles: air components (phi <= 1/2) other than the largest.
+    /// Air bubbles: air components (phi <= 1/2) of at least 8 nodes other than the largest.
     pub air_bubbles: u64,
     /// Share of the water in the largest cluster, and in clusters without bulk nodes
     /// (left out of the suction).

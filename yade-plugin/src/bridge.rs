@@ -152,7 +152,7 @@ impl Bridge {
     #[pyo3(signature = (
         scene_toml, ids, radii, positions, *, materials=None, velocities=None, angular_velocities=None,
         session=None, server=None, out_dir=None, scene_dir=None, start_time=0.0, origin=[0.0, 0.0, 0.0],
-        backend=None, hello_timeout=300.0, step_timeout=None, client=None, log_path=None
+        backend=None, hello_timeout=300.0, step_timeout=None, client=None, log_path=None, resume=None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -175,6 +175,7 @@ impl Bridge {
         step_timeout: Option<f64>,
         client: Option<String>,
         log_path: Option<PathBuf>,
+        resume: Option<PathBuf>,
     ) -> PyResult<Self> {
         let n = ids.len();
         if radii.len() != n {
@@ -211,7 +212,13 @@ impl Bridge {
             }
             (None, None) => std::env::temp_dir().join(format!("lbmdem-{session}.log")),
         };
-        let log_file = std::fs::File::create(&log).map_err(|e| LbmdemError::new_err(format!("cannot write {}: {e}", log.display())))?;
+        // A resumed session appends to the log of the run it continues.
+        let log_file = if resume.is_some() {
+            std::fs::OpenOptions::new().create(true).append(true).open(&log)
+        } else {
+            std::fs::File::create(&log)
+        }
+        .map_err(|e| LbmdemError::new_err(format!("cannot write {}: {e}", log.display())))?;
         let log_err = log_file.try_clone().map_err(|e| LbmdemError::new_err(e.to_string()))?;
         let mut cmd = Command::new(&exe);
         cmd.args(["serve", "--session", &session, "--parent-pid", &std::process::id().to_string()])
@@ -240,6 +247,7 @@ impl Bridge {
         hello.out_dir = out_dir.map(|p| p.display().to_string());
         hello.start_time_s = start_time;
         hello.origin_m = origin;
+        hello.resume_from = resume.map(|p| p.display().to_string());
         let watch = Arc::new(Mutex::new(Watch { child: Some(child), log: log.clone(), signal: None }));
         let w = watch.clone();
         let deadline = Duration::from_secs_f64(hello_timeout);

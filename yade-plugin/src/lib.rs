@@ -134,6 +134,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("FLAG_DIAGNOSTICS", protocol::wire::FLAG_DIAGNOSTICS)?;
     m.add("FLAG_FRAME", protocol::wire::FLAG_FRAME)?;
     m.add("FLAG_ANALYSIS", protocol::wire::FLAG_ANALYSIS)?;
+    m.add("FLAG_CHECKPOINT", protocol::wire::FLAG_CHECKPOINT)?;
     m.add_function(wrap_pyfunction!(server_path, m)?)?;
     m.add_class::<bridge::Bridge>()?;
     m.add_function(wrap_pyfunction!(_gather_bench, m)?)?;

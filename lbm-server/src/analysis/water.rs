@@ -8,7 +8,8 @@
 //! all bulk air nodes (phi < BULK): inside the diffuse interface the pressure carries the
 //! Laplace jump and means nothing. A cluster without bulk nodes (a film or a tiny bridge
 //! thinner than the interface) has no pressure of its own and is left out of the sum, its
-//! volume too; `unresolved_volume` says how much water that was.
+//! volume too, and so is a pocket of fewer than `MIN_COMPONENT_NODES` nodes;
+//! `unresolved_volume` says how much water that was.
 //!
 //! Clusters are the face-connected (6-neighbour) components of the fluid nodes with
 //! phi > 1/2, periodic where the domain is; air components the same for phi <= 1/2. All in
@@ -18,9 +19,19 @@ use super::clusters::{components, Components, Connectivity};
 use crate::grid::FLUID;
 use crate::solver::{Fields, BULK};
 
+/// Components smaller than this many nodes are not counted as water clusters or air
+/// bubbles (their water and air still count everywhere else). A liquid bridge or a bubble
+/// needs at least two nodes across in every direction to exist on the lattice; the
+/// one- and two-node pockets that the voxelised grains enclose near their contacts (one
+/// sealed fluid node keeps its phi forever) are lattice artefacts, not clusters: in the
+/// default hysteresis sample they were 20 of 28 "clusters" of a saturated sample.
+pub const MIN_COMPONENT_NODES: usize = 8;
+
 /// One water cluster.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cluster {
+    /// Fluid nodes with phi > 1/2.
+    pub nodes: usize,
     /// Water volume, sum of phi over its nodes.
     pub volume: f64,
     /// Mean pressure over its bulk nodes (None without any).
@@ -48,10 +59,16 @@ pub struct WaterState {
 }
 
 impl WaterState {
-    /// Air bubbles: the air components other than the largest, the main air body (PHYSICS.md;
-    /// in a periodic sample no air touches a reservoir, so the largest stands for it).
+    /// Water clusters of at least `MIN_COMPONENT_NODES` nodes.
+    pub fn cluster_count(&self) -> usize {
+        self.clusters.iter().filter(|c| c.nodes >= MIN_COMPONENT_NODES).count()
+    }
+
+    /// Air bubbles: the air components of at least `MIN_COMPONENT_NODES` nodes other than
+    /// the largest, the main air body (PHYSICS.md; in a periodic sample no air touches a
+    /// reservoir, so the largest stands for it).
     pub fn bubbles(&self) -> usize {
-        self.air_sizes.len().saturating_sub(1)
+        self.air_sizes.iter().filter(|&&n| n >= MIN_COMPONENT_NODES).count().saturating_sub(1)
     }
 
     /// Share of the water in the largest cluster.
@@ -97,12 +114,14 @@ pub fn water_state(f: &Fields, periodic: [bool; 3]) -> WaterState {
     let in_clusters: f64 = volume.iter().sum();
     let scale = if in_clusters > 0.0 { water_volume / in_clusters } else { 0.0 };
     let clusters: Vec<Cluster> = (0..water.count())
-        .map(|i| Cluster { volume: volume[i] * scale, pressure: (p_n[i] > 0).then(|| p_sum[i] / p_n[i] as f64) })
+        .map(|i| Cluster { nodes: water.sizes[i], volume: volume[i] * scale, pressure: (p_n[i] > 0).then(|| p_sum[i] / p_n[i] as f64) })
         .collect();
     let air_pressure = (pa_n > 0).then(|| pa_sum / pa_n as f64);
     let (mut weighted, mut resolved, mut unresolved) = (0.0, 0.0, 0.0);
     for c in &clusters {
-        match (c.pressure, air_pressure) {
+        // Pockets below MIN_COMPONENT_NODES carry no meniscus of their own (a sealed node's
+        // pressure is whatever it was sealed with): they go with the unresolved water.
+        match (c.pressure.filter(|_| c.nodes >= MIN_COMPONENT_NODES), air_pressure) {
             (Some(pw), Some(pa)) => {
                 weighted += (pa - pw) * c.volume;
                 resolved += c.volume;
@@ -164,6 +183,21 @@ mod tests {
         assert!((w.largest_cluster_share() - v1 / (v1 + v2)).abs() < 1e-15);
         assert_eq!(w.air_sizes, vec![767 - 91]);
         assert_eq!(w.unresolved_volume, 0.0);
+        assert_eq!((w.cluster_count(), w.bubbles()), (2, 0));
+    }
+
+    /// Pockets below MIN_COMPONENT_NODES are left out of the counts, not out of the water.
+    #[test]
+    fn pockets_are_not_counted() {
+        let mut f = two_clusters();
+        let dims = f.dims;
+        // a lone water node and a lone air node sealed in water
+        f.phi[dims.index(10, 6, 6)] = 1.0;
+        f.phi[dims.index(3, 3, 3)] = 0.0;
+        let w = water_state(&f, [true; 3]);
+        assert_eq!((w.clusters.len(), w.cluster_count()), (3, 2));
+        assert_eq!((w.air_sizes.len(), w.bubbles()), (2, 0));
+        assert!((w.water_volume - 91.0).abs() < 1e-12);
     }
 
     #[test]

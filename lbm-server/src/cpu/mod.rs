@@ -597,6 +597,33 @@ impl Solver for CpuSolver {
         Ok((0..self.map.grains.len()).map(|h| GrainLoad::from_words(&self.load_words(h))).collect())
     }
 
+    fn save_state(&mut self) -> anyhow::Result<crate::solver::SolverState> {
+        let bytes = |v: &[f64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        Ok(crate::solver::SolverState {
+            backend: "cpu".into(),
+            step: self.step,
+            books: [self.water_covered, self.water_uncovered, self.water_shifted],
+            buffers: vec![bytes(&self.h), bytes(&self.g)],
+            grains: self.map.grains.clone(),
+            painted: self.map.painted().to_vec(),
+            pending: Vec::new(),
+        })
+    }
+
+    fn load_state(&mut self, s: crate::solver::SolverState) -> anyhow::Result<()> {
+        crate::solver::check_state(&s, "cpu", &[8 * self.h.len(), 8 * self.g.len()], self.map.grains.len())?;
+        anyhow::ensure!(s.painted.as_slice() == self.map.painted(), "the checkpoint's grains were painted elsewhere than this solver's");
+        let floats = |b: &[u8]| b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect::<Vec<f64>>();
+        self.h = floats(&s.buffers[0]);
+        self.g = floats(&s.buffers[1]);
+        [self.water_covered, self.water_uncovered, self.water_shifted] = s.books;
+        self.step = s.step;
+        let r = self.map.update(&s.grains, REPAINT_TOLERANCE)?;
+        anyhow::ensure!(r.is_empty(), "the checkpoint's grains are off their painted centres");
+        self.update_phi();
+        Ok(())
+    }
+
     fn shift_interface(&mut self, dxi: f64) -> anyhow::Result<f64> {
         crate::process::shift::check(dxi, self.p.width)?;
         let (qh, qg) = (self.lh.q(), self.lg.q());

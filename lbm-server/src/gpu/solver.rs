@@ -797,6 +797,39 @@ impl Solver for GpuSolver {
         Ok(())
     }
 
+    fn save_state(&mut self) -> anyhow::Result<crate::solver::SolverState> {
+        let mut buffers = Vec::with_capacity(self.pops.len());
+        for b in &self.pops {
+            buffers.push(self.read(b, 0, b.size(), None)?);
+        }
+        Ok(crate::solver::SolverState {
+            backend: "gpu".into(),
+            step: self.step,
+            books: [self.water_covered, self.water_uncovered, self.water_shifted],
+            buffers,
+            grains: self.map.grains.clone(),
+            painted: self.map.painted().to_vec(),
+            pending: self.pending.clone(),
+        })
+    }
+
+    fn load_state(&mut self, s: crate::solver::SolverState) -> anyhow::Result<()> {
+        let sizes: Vec<usize> = self.pops.iter().map(|b| b.size() as usize).collect();
+        crate::solver::check_state(&s, "gpu", &sizes, self.map.grains.len())?;
+        anyhow::ensure!(s.painted.as_slice() == self.map.painted(), "the checkpoint's grains were painted elsewhere than this solver's");
+        for (b, data) in self.pops.iter().zip(&s.buffers) {
+            self.ctx.queue.write_buffer(b, 0, data);
+        }
+        [self.water_covered, self.water_uncovered, self.water_shifted] = s.books;
+        self.step = s.step;
+        let r = self.map.update(&s.grains, REPAINT_TOLERANCE)?;
+        anyhow::ensure!(r.is_empty(), "the checkpoint's grains are off their painted centres");
+        self.pending = s.pending;
+        self.upload_grains();
+        self.wait("loading a checkpoint")?;
+        Ok(())
+    }
+
     fn shift_interface(&mut self, dxi: f64) -> anyhow::Result<f64> {
         crate::process::shift::check(dxi, self.width)?;
         // The reduction's phase pass leaves phi of the current state in `phi`, which the

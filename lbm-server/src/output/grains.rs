@@ -120,8 +120,17 @@ pub struct GrainsCsv {
 impl GrainsCsv {
     /// Create (truncate) the file and write the header.
     pub fn create(path: &Path) -> io::Result<GrainsCsv> {
-        let mut file = io::BufWriter::new(File::create(path)?);
-        writeln!(file, "{}", COLUMNS.join(","))?;
+        Self::open(path, false)
+    }
+
+    /// `create`, or with `append` keep what the file holds and add to it (History::open).
+    pub fn open(path: &Path, append: bool) -> io::Result<GrainsCsv> {
+        let keep = append && std::fs::metadata(path).is_ok_and(|m| m.len() > 0);
+        let raw = if keep { std::fs::OpenOptions::new().append(true).open(path)? } else { File::create(path)? };
+        let mut file = io::BufWriter::new(raw);
+        if !keep {
+            writeln!(file, "{}", COLUMNS.join(","))?;
+        }
         file.flush()?;
         Ok(GrainsCsv { file, path: path.to_path_buf(), rows: 0 })
     }

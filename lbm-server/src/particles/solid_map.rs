@@ -39,7 +39,7 @@ pub struct SolidMap {
 }
 
 /// What a repaint changed.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Remap {
     /// Fluid nodes now inside a grain (their water leaves the books).
     pub covered: Vec<u32>,
@@ -77,6 +77,11 @@ fn dist(d: [f64; 3]) -> f64 {
 }
 
 impl SolidMap {
+    /// The centres as last painted (the staircase in `flags` is theirs).
+    pub fn painted(&self) -> &[[f64; 3]] {
+        &self.painted
+    }
+
     pub fn new(setup: &Setup) -> Self {
         let stencil = Lattice::new(setup.params.lattice_g).e;
         let mut m = SolidMap {

@@ -12,6 +12,7 @@
 //! within `transport::SLICE` and the server exits after removing the dead client's shared
 //! memory (its own goes when its node drops).
 
+pub mod checkpoint;
 pub mod session;
 
 use crate::output::grains::GrainsCsv;
@@ -22,7 +23,7 @@ use crate::run::check_guards;
 use crate::solver::Backend;
 use protocol::handshake::ControlReply;
 use protocol::transport::{PeerState, Request, ServerLink};
-use protocol::wire::{GrainLoad, ReplyHeader, StepHeader, Status, FLAG_ANALYSIS, FLAG_DIAGNOSTICS, FLAG_FRAME};
+use protocol::wire::{GrainLoad, ReplyHeader, StepHeader, Status, FLAG_ANALYSIS, FLAG_CHECKPOINT, FLAG_DIAGNOSTICS, FLAG_FRAME};
 use protocol::ProtocolError;
 use session::{Refusal, Session};
 use std::path::PathBuf;
@@ -98,7 +99,7 @@ pub fn serve(options: &ServeOptions) -> Result<ServeSummary, ServeError> {
         Ok(s) => s,
         Err(reason) => return Err(refuse(&mut link, reason)),
     };
-    let mut out = match Outputs::open(hello.out_dir.as_deref().map(PathBuf::from), !hello.grains.is_empty()) {
+    let mut out = match Outputs::open(hello.out_dir.as_deref().map(PathBuf::from), !hello.grains.is_empty(), hello.resume_from.is_some()) {
         Ok(o) => o,
         Err(reason) => return Err(refuse(&mut link, reason)),
     };
@@ -178,6 +179,14 @@ fn step(
         write_vti(&path, &fields, &s.scene.units, s.scene.geometry.origin_m(), time)
             .map_err(|e| format!("writing {}: {e}", path.display()))?;
     }
+    if h.flags & FLAG_CHECKPOINT != 0 {
+        let Some(dir) = out.dir.clone() else {
+            return Err("a checkpoint was asked for, but the session has no output folder (Hello::out_dir)".into());
+        };
+        let ck = s.checkpoint().map_err(|e| format!("saving the fluid state at LBM step {target}: {e:#}"))?;
+        let path = checkpoint::write(&dir, &ck)?;
+        tracing::info!("checkpoint at LBM step {target}: {}", path.display());
+    }
     let analysed = h.flags & FLAG_ANALYSIS != 0;
     if analysed {
         s.analyse().map_err(|e| format!("analysing the water at LBM step {target}: {e:#}"))?;
@@ -199,15 +208,15 @@ struct Outputs {
 }
 
 impl Outputs {
-    fn open(dir: Option<PathBuf>, with_grains: bool) -> Result<Outputs, Refusal> {
+    fn open(dir: Option<PathBuf>, with_grains: bool, append: bool) -> Result<Outputs, Refusal> {
         let mut o = Outputs { dir: dir.clone(), history: None, grains: None, started: Instant::now() };
         if let Some(d) = dir {
             std::fs::create_dir_all(&d).map_err(|e| format!("cannot create the output folder {}: {e}", d.display()))?;
             let p = d.join("history.csv");
-            o.history = Some(History::create(&p).map_err(|e| format!("cannot write {}: {e}", p.display()))?);
+            o.history = Some(History::open(&p, append).map_err(|e| format!("cannot write {}: {e}", p.display()))?);
             if with_grains {
                 let p = d.join("grains.csv");
-                o.grains = Some(GrainsCsv::create(&p).map_err(|e| format!("cannot write {}: {e}", p.display()))?);
+                o.grains = Some(GrainsCsv::open(&p, append).map_err(|e| format!("cannot write {}: {e}", p.display()))?);
             }
         }
         Ok(o)

@@ -13,12 +13,14 @@
 //! two time steps.
 //!
 //! Motion. The states are those at the start of the interval; during it each grain moves
-//! on with its velocity (set before every LBM step, as `lbm-server run` moves prescribed
-//! grains), and the next request's positions replace the extrapolated ones.
+//! on with its velocity, and the next request's positions replace the extrapolated ones. The
+//! positions are set every few steps (`MOVE_PER_GROUP_LU`), not before every step as `lbm-server
+//! run` moves prescribed grains: within a group the grains stand where they will be at its end.
 
 // `!(v >= lo)` is deliberate: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+use super::checkpoint::{self, Checkpoint};
 use crate::output::grains::GrainTable;
 use crate::particles::Sphere;
 use crate::scene::schema::{Grain, SceneFile};
@@ -31,6 +33,15 @@ use protocol::wire::{Command, GrainLoad, GrainState, ReplyHeader, StepHeader, St
 
 /// Wall time between two looks at the client during a long interval (s).
 pub const CHUNK_S: f64 = 0.25;
+
+/// Grains move in groups of steps within which no centre moves more than this (lu): a fifth
+/// of the repaint tolerance (particles::solid_map::REPAINT_TOLERANCE), so the staircase and
+/// the wetting probes lead the true position by less than that. Slow, quasi-static grains
+/// then cost one repaint check and one queue submission per group instead of per step
+/// (moving 30 grains step by step took ~20 ms a step on lavapipe, as long as the step).
+pub const MOVE_PER_GROUP_LU: f64 = 0.01;
+/// Longest group (steps).
+pub const MAX_GROUP_STEPS: u64 = 64;
 
 /// What the server refuses, in words for the DEM user.
 pub type Refusal = String;
@@ -122,30 +133,32 @@ pub struct Analysis {
 }
 
 impl Session {
-    /// Build the solver for the hello's scene (GPU memory checked first).
+    /// Build the solver for the hello's scene (GPU memory checked first), or continue from
+    /// the hello's checkpoint.
     pub fn open(hello: &Hello, backend: Backend, key: u64) -> Result<Session, Refusal> {
-        let scene = scene_of(hello)?;
+        let mut scene = scene_of(hello)?;
         crate::solver::check_capacity(scene.dims(), &scene.params, backend).map_err(|e| format!("{e:#}"))?;
+        let ids: Vec<u64> = hello.grains.iter().map(|g| g.id).collect();
+        let resume = match &hello.resume_from {
+            Some(p) => Some(Self::resumable(&scene, hello, &ids, std::path::Path::new(p))?),
+            None => None,
+        };
+        if let Some(ck) = &resume {
+            // The staircase of the saved solver: its grains where they were last painted.
+            for (g, c) in scene.grains.iter_mut().zip(&ck.solver.painted) {
+                g.centre = *c;
+            }
+        }
         let setup = scene.setup();
-        let mut solver = make_solver(&setup, backend).map_err(|e| format!("building the solver: {e:#}"))?;
+        let solver = make_solver(&setup, backend).map_err(|e| format!("building the solver: {e:#}"))?;
         drop(setup);
-        // Start the grains with the DEM's velocities (validation used them at rest).
-        let mut start = scene.grains.clone();
-        for (g, spec) in start.iter_mut().zip(&hello.grains) {
-            g.velocity = scene.units.to_lattice3(Quantity::Velocity, spec.velocity_m_s);
-            g.omega = scene.units.to_lattice3(Quantity::AngularVelocity, spec.angular_velocity_rad_s);
-        }
-        if !start.is_empty() {
-            solver.set_grains(&start).map_err(|e| format!("placing the grains: {e:#}"))?;
-        }
-        let last = solver.diagnostics().map_err(|e| format!("diagnostics: {e:#}"))?;
-        Ok(Session {
-            ids: hello.grains.iter().map(|g| g.id).collect(),
+        let mut s = Session {
+            ids,
             origin_m: hello.origin_m,
             t0_s: hello.start_time_s,
             sequence: 0,
-            initial_water: last.conserved_water(),
-            last,
+            initial_water: 0.0,
+            last: Diagnostics::default(),
             shift_pending: 0.0,
             next_shift_step: 0,
             shifted_now: 0.0,
@@ -153,6 +166,74 @@ impl Session {
             scene,
             solver,
             key,
+        };
+        if let Some(ck) = resume {
+            s.t0_s = ck.t0_s;
+            s.initial_water = ck.initial_water;
+            s.shift_pending = ck.shift_pending;
+            s.next_shift_step = ck.next_shift_step;
+            s.solver.load_state(ck.solver).map_err(|e| format!("resuming from {}: {e:#}", hello.resume_from.as_deref().unwrap_or("")))?;
+            s.last = s.solver.diagnostics().map_err(|e| format!("diagnostics: {e:#}"))?;
+        } else {
+            // Start the grains with the DEM's velocities (validation used them at rest).
+            let mut start = s.scene.grains.clone();
+            for (g, spec) in start.iter_mut().zip(&hello.grains) {
+                g.velocity = s.scene.units.to_lattice3(Quantity::Velocity, spec.velocity_m_s);
+                g.omega = s.scene.units.to_lattice3(Quantity::AngularVelocity, spec.angular_velocity_rad_s);
+            }
+            if !start.is_empty() {
+                s.solver.set_grains(&start).map_err(|e| format!("placing the grains: {e:#}"))?;
+            }
+            s.last = s.solver.diagnostics().map_err(|e| format!("diagnostics: {e:#}"))?;
+            s.initial_water = s.last.conserved_water();
+        }
+        Ok(s)
+    }
+
+    /// Read a checkpoint and check that this hello can continue it: same grid, units, frame
+    /// and grains, and a DEM clock at the checkpoint's fluid time.
+    fn resumable(scene: &Scene, hello: &Hello, ids: &[u64], path: &std::path::Path) -> Result<Checkpoint, Refusal> {
+        let ck = checkpoint::read(path)?;
+        let what = |m: String| format!("cannot resume from {}: {m}", path.display());
+        let d = scene.dims();
+        if ck.dims != [d.nx, d.ny, d.nz] {
+            return Err(what(format!("its grid is {:?} nodes, the scene's {:?}", ck.dims, [d.nx, d.ny, d.nz])));
+        }
+        let u = &scene.units;
+        if (ck.dx_m / u.dx_m - 1.0).abs() > 1e-12 || (ck.dt_s / u.dt_s - 1.0).abs() > 1e-12 {
+            return Err(what(format!("its dx, dt = {}, {} s, the scene's {}, {} s", ck.dx_m, ck.dt_s, u.dx_m, u.dt_s)));
+        }
+        if ck.ids != ids {
+            return Err(what("its grains are not the hello's (ids or order differ)".into()));
+        }
+        if (0..3).any(|a| (ck.origin_m[a] - hello.origin_m[a]).abs() > 1e-9 * u.dx_m) {
+            return Err(what(format!("its origin is {:?} m, the hello's {:?} m", ck.origin_m, hello.origin_m)));
+        }
+        if (hello.start_time_s - ck.time_s()).abs() > 0.5 * ck.dt_s {
+            return Err(what(format!(
+                "the fluid there is at t = {} s, the DEM resumes at {} s",
+                ck.time_s(),
+                hello.start_time_s
+            )));
+        }
+        Ok(ck)
+    }
+
+    /// The session's state as a checkpoint.
+    pub fn checkpoint(&mut self) -> anyhow::Result<Checkpoint> {
+        let d = self.scene.dims();
+        Ok(Checkpoint {
+            format: checkpoint::FORMAT,
+            dims: [d.nx, d.ny, d.nz],
+            dx_m: self.scene.units.dx_m,
+            dt_s: self.scene.units.dt_s,
+            t0_s: self.t0_s,
+            origin_m: self.origin_m,
+            ids: self.ids.clone(),
+            initial_water: self.initial_water,
+            shift_pending: self.shift_pending,
+            next_shift_step: self.next_shift_step,
+            solver: self.solver.save_state()?,
         })
     }
 
@@ -303,6 +384,8 @@ impl Session {
             self.solver.set_grains(start).map_err(|e| failed("moving the grains", from, e))?;
         }
         let moving = start.iter().any(|g| g.is_moving());
+        let speed = start.iter().map(|g| g.velocity.iter().map(|c| c * c).sum::<f64>().sqrt()).fold(0.0, f64::max);
+        let group = if speed > 0.0 { ((MOVE_PER_GROUP_LU / speed).floor() as u64).clamp(1, MAX_GROUP_STEPS) } else { MAX_GROUP_STEPS };
         let mut done = 0;
         let mut chunk = 8u64;
         self.shifted_now = 0.0;
@@ -324,11 +407,15 @@ impl Session {
             }
             let t = Instant::now();
             if moving {
-                for j in done + 1..=done + k {
-                    // The state after step j holds the grains at centre + v j (as `lbm-server run`).
-                    let at = crate::scene::grains::at_step(start, &self.scene.geometry, j);
-                    self.solver.set_grains(&at).map_err(|e| failed("moving the grains", from + j, e))?;
-                    self.solver.advance(1).map_err(|e| failed("advancing", from + j, e))?;
+                // The grains go to centre + v j at the end of each group of steps; a group is
+                // short enough that no centre moves more than MOVE_PER_GROUP_LU in it.
+                let mut j = done;
+                while j < done + k {
+                    let hi = (j + group).min(done + k);
+                    let at = crate::scene::grains::at_step(start, &self.scene.geometry, hi);
+                    self.solver.set_grains(&at).map_err(|e| failed("moving the grains", from + hi, e))?;
+                    self.solver.advance(hi - j).map_err(|e| failed("advancing", from + j, e))?;
+                    j = hi;
                 }
             } else {
                 self.solver.advance(k).map_err(|e| failed("advancing", from + done, e))?;
@@ -420,7 +507,7 @@ impl Session {
             r.saturation = w.saturation;
             r.suction_pa = w.suction.map_or(f64::NAN, |s| u.pressure_pa(s));
             r.air_pressure_pa = w.air_pressure.map_or(f64::NAN, |p| u.pressure_pa(p));
-            r.water_clusters = w.clusters.len() as u64;
+            r.water_clusters = w.cluster_count() as u64;
             r.air_bubbles = w.bubbles() as u64;
             r.largest_cluster_share = w.largest_cluster_share();
             r.unresolved_share = if w.water_volume > 0.0 { w.unresolved_volume / w.water_volume } else { 0.0 };

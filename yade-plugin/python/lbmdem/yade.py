@@ -28,7 +28,7 @@ import atexit
 import math
 import os
 
-from ._native import FLAG_ANALYSIS, FLAG_DIAGNOSTICS, FLAG_FRAME, Bridge, LbmdemError
+from ._native import FLAG_ANALYSIS, FLAG_CHECKPOINT, FLAG_DIAGNOSTICS, FLAG_FRAME, Bridge, LbmdemError
 
 __all__ = ["couple", "Coupling"]
 
@@ -64,7 +64,7 @@ class Coupling:
 
     def __init__(self, scene, *, bodies=None, substeps=1, materials=None, out_dir=None, origin=(0.0, 0.0, 0.0),
                  session=None, server=None, backend=None, diagnostics_every=0, label="lbmdem",
-                 hello_timeout=300.0, step_timeout=None):
+                 hello_timeout=300.0, step_timeout=None, resume=None):
         from yade import O
         from yade.wrapper import NewtonIntegrator, PyRunner, Sphere
 
@@ -100,9 +100,11 @@ class Coupling:
             text, ids, radii, pos, materials=materials, velocities=vel, angular_velocities=ang,
             session=session, server=server, out_dir=out_dir, scene_dir=scene_dir, start_time=O.time,
             origin=list(origin), backend=backend, hello_timeout=hello_timeout, step_timeout=step_timeout,
-            client=f"lbmdem.yade (YADE {_yade_version()})")
+            client=f"lbmdem.yade (YADE {_yade_version()})", resume=resume)
         self.name = f"_lbmdem_{self.bridge.session.replace('-', '_')}"
         self.label = label
+        # A scene loaded with O.load still has the engine of the session it was saved from.
+        O.engines = [e for e in O.engines if getattr(e, "label", None) != label]
         # PyRunner runs its command in __main__'s namespace.
         import __main__
         setattr(__main__, self.name, self)
@@ -174,8 +176,16 @@ class Coupling:
         keep it to a low cadence). Afterwards ``analysis`` holds saturation, suction (Pa,
         paper eq. 10), clusters, bubbles, largest_cluster_share, unresolved_share,
         interface_area (m^2), interface_motion (m since the previous analysis, NaN at the
-        first), motion_interval (s), kinetic_energy (J) and step."""
-        self._flags |= FLAG_ANALYSIS
+        first), motion_interval (s), kinetic_energy (J) and step. The same exchange computes
+        fresh diagnostics (``last['max_mach']``)."""
+        self._flags |= FLAG_ANALYSIS | FLAG_DIAGNOSTICS
+
+    def checkpoint(self):
+        """Ask the server to write its whole state to ``out_dir/checkpoint.lbm`` after the next
+        exchange. Save the DEM right after that exchange's interval (``O.save`` once the
+        ``substeps`` iterations that follow it are done), and ``couple(..., resume=path)``
+        on the loaded scene continues both (scripts/hysteresis.py does)."""
+        self._flags |= FLAG_CHECKPOINT
 
     def frame(self):
         """Ask for a VTK frame of the fields (out_dir/frame_<step>.vti) with the next exchange."""

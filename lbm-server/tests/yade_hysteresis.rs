@@ -1,0 +1,176 @@
+//! The main job, end to end: `yade scripts/hysteresis.py` (real YADE, the installed lbmdem,
+//! this build's lbm-server), and its checkpoint/restart.
+//!
+//! - The default run (the README's main job): Sr falls at every drying step and rises at
+//!   every wetting step; the suction on drying exceeds the suction on wetting at equal Sr
+//!   over the funicular range, the paper's hysteresis (Fig. 3), compared on the Sr interval
+//!   both branches cover within [0.3, 0.8], branch by branch linearly interpolated; the two
+//!   forms of p_cap (eq. 11 and the grain-force form) agree to 0.05 kPa + 5 % at every
+//!   relaxed point, and the plots and VTK frames are there.
+//! - A run stopped after two path points and resumed from its checkpoint writes the same
+//!   third point as the run that went through (Sr, suction, p_cap to 1e-9 relative: the
+//!   restart is exact up to the order of floating-point sums, which does not change).
+//! - Bad options are refused before any work, naming the option.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("repo root").to_path_buf()
+}
+
+/// Run scripts/hysteresis.py with `args`; returns (success, stdout + stderr).
+fn hysteresis(args: &[&str], limit: Duration) -> (bool, String) {
+    let mut child = Command::new("yade")
+        .arg("-n")
+        .arg("-x")
+        .arg(repo().join("scripts/hysteresis.py"))
+        .args(args)
+        // From / so that YADE imports the installed lbmdem; this build's server.
+        .current_dir("/")
+        .env("LBMDEM_SERVER", env!("CARGO_BIN_EXE_lbm-server"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot run yade ({e}): install it (apt-get install yade)"));
+    let t = Instant::now();
+    while child.try_wait().expect("try_wait").is_none() {
+        if t.elapsed() > limit {
+            let _ = Command::new("pkill").args(["-9", "-P", &child.id().to_string()]).status();
+            let _ = child.kill();
+            let o = child.wait_with_output().expect("output");
+            panic!("hysteresis.py still running after {limit:?}:\n{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let o = child.wait_with_output().expect("output");
+    (o.status.success(), format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr)))
+}
+
+/// hysteresis.csv as rows of (column -> text).
+fn rows(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().expect("header").split(',').map(str::to_string).collect();
+    lines.map(|l| head.iter().cloned().zip(l.split(',').map(str::to_string)).collect()).collect()
+}
+
+fn num(r: &std::collections::HashMap<String, String>, k: &str) -> f64 {
+    r[k].parse().unwrap_or_else(|_| panic!("column {k}: {:?}", r[k]))
+}
+
+/// Linear interpolation of (x, y) points (any order) at x; None outside their range.
+fn interp(pts: &[(f64, f64)], x: f64) -> Option<f64> {
+    let mut p = pts.to_vec();
+    p.sort_by(|a, b| a.0.total_cmp(&b.0));
+    p.windows(2).find(|w| w[0].0 <= x && x <= w[1].0).map(|w| {
+        let t = if w[1].0 > w[0].0 { (x - w[0].0) / (w[1].0 - w[0].0) } else { 0.0 };
+        w[0].1 + t * (w[1].1 - w[0].1)
+    })
+}
+
+#[test]
+fn default_run_shows_the_papers_hysteresis() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().to_str().expect("utf-8 path");
+    let t = Instant::now();
+    let (ok, log) = hysteresis(&["--out", out], Duration::from_secs(1500));
+    println!("{log}\n[default run: {:.0} s]", t.elapsed().as_secs_f64());
+    assert!(ok, "hysteresis.py failed:\n{log}");
+    let rs = rows(&dir.path().join("hysteresis.csv"));
+    let branch = |ph: &str| rs.iter().filter(|r| r["phase"] == ph).collect::<Vec<_>>();
+    let (dry, wet) = (branch("drying"), branch("wetting"));
+    assert!(dry.len() >= 4 && wet.len() >= 4, "{} drying and {} wetting points", dry.len(), wet.len());
+    // Sr monotone along each branch (from the point before the branch).
+    let start = num(&rs[0], "saturation");
+    let mut last = start;
+    for r in &dry {
+        let s = num(r, "saturation");
+        assert!(s < last, "drying: Sr rose from {last} to {s}");
+        last = s;
+    }
+    for r in &wet {
+        let s = num(r, "saturation");
+        assert!(s > last, "wetting: Sr fell from {last} to {s}");
+        last = s;
+    }
+    // Eq. 11 against the grain-force form.
+    for r in &rs {
+        let (a, b) = (num(r, "p_cap_kpa"), num(r, "p_cap_grain_kpa"));
+        assert!((a - b).abs() <= 0.05 + 0.05 * a.abs().max(b.abs()), "point {}: p_cap {a} kPa (eq. 11) vs {b} kPa (grain form)", r["point"]);
+    }
+    // Hysteresis: drying suction above wetting suction over the shared funicular range.
+    let pts = |b: &[&std::collections::HashMap<String, String>]| -> Vec<(f64, f64)> {
+        b.iter().map(|r| (num(r, "saturation"), num(r, "suction_kpa"))).filter(|p| p.1.is_finite()).collect()
+    };
+    let mut pd = pts(&dry);
+    pd.insert(0, (start, num(&rs[0], "suction_kpa")));
+    let pw = pts(&wet);
+    let (min, max) = (|p: &[(f64, f64)]| p.iter().map(|q| q.0).fold(f64::MAX, f64::min), |p: &[(f64, f64)]| p.iter().map(|q| q.0).fold(f64::MIN, f64::max));
+    let lo = 0.3f64.max(min(&pd)).max(min(&pw));
+    let hi = 0.8f64.min(max(&pd)).min(max(&pw));
+    assert!(hi - lo >= 0.2, "the branches share only Sr {lo:.2}..{hi:.2} of the funicular range");
+    let mut checked = 0;
+    for k in 0..=20 {
+        let sr = lo + (hi - lo) * k as f64 / 20.0;
+        let (d, w) = (interp(&pd, sr).expect("drying branch"), interp(&pw, sr).expect("wetting branch"));
+        println!("Sr {sr:.3}: suction drying {d:.3} kPa, wetting {w:.3} kPa");
+        assert!(d > w, "at Sr {sr:.3} the drying suction {d:.3} kPa is not above the wetting suction {w:.3} kPa");
+        checked += 1;
+    }
+    assert!(checked > 0);
+    for f in ["fig3_suction.png", "fig4_pcap.png", "fig5_topology.png", "frames.csv"] {
+        let m = std::fs::metadata(dir.path().join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(m.len() > 100, "{f} is nearly empty");
+    }
+    let frames = std::fs::read_to_string(dir.path().join("frames.csv")).expect("frames.csv");
+    for l in frames.lines().skip(1) {
+        let file = l.split(',').nth(3).expect("file column");
+        assert!(dir.path().join(file).exists(), "frames.csv names {file}, which is not there");
+    }
+}
+
+const SMALL: [&str; 12] =
+    ["--grains", "12", "--margin-lu", "3", "--relax-max", "300", "--relax-every", "100", "--max-points", "3", "--vtk-at", ""];
+
+#[test]
+fn a_resumed_run_continues_as_the_uninterrupted_one() {
+    let through = tempfile::tempdir().expect("tempdir");
+    let stopped = tempfile::tempdir().expect("tempdir");
+    let limit = Duration::from_secs(900);
+    let a = through.path().to_str().expect("utf-8");
+    let b = stopped.path().to_str().expect("utf-8");
+    let (ok, log) = hysteresis(&[&["--out", a][..], &SMALL[..]].concat(), limit);
+    assert!(ok, "uninterrupted run failed:\n{log}");
+    let (ok, log) = hysteresis(&[&["--out", b, "--stop-after", "2"][..], &SMALL[..]].concat(), limit);
+    assert!(ok, "stopped run failed:\n{log}");
+    assert_eq!(rows(&stopped.path().join("hysteresis.csv")).len(), 2, "the stopped run should have 2 points:\n{log}");
+    let (ok, log) = hysteresis(&["--resume", b], limit);
+    assert!(ok, "resumed run failed:\n{log}");
+    assert!(log.contains("resuming"), "{log}");
+    let (ra, rb) = (rows(&through.path().join("hysteresis.csv")), rows(&stopped.path().join("hysteresis.csv")));
+    assert_eq!(ra.len(), 3);
+    assert_eq!(rb.len(), 3, "the resumed run should end with 3 points");
+    for k in ["saturation", "suction_kpa", "p_cap_kpa", "p_cap_grain_kpa", "clusters", "bubbles", "lbm_steps", "dem_iterations"] {
+        let (x, y) = (num(&ra[2], k), num(&rb[2], k));
+        println!("{k}: uninterrupted {x}, resumed {y}");
+        assert!((x - y).abs() <= 1e-9 * x.abs().max(1e-12), "{k}: uninterrupted {x}, resumed {y}");
+    }
+}
+
+#[test]
+fn bad_options_are_refused_before_any_work() {
+    for (args, says) in [
+        (&["--sr-min", "0.9", "--sr-max", "0.5"][..], "--sr-min"),
+        (&["--d-min", "-1"][..], "--d-min"),
+        (&["--dxi", "50"][..], "--dxi"),
+        (&["--resume", "/nonexistent/run"][..], "--resume"),
+    ] {
+        let t = Instant::now();
+        let (ok, log) = hysteresis(args, Duration::from_secs(120));
+        assert!(!ok, "{args:?} was accepted:\n{log}");
+        assert!(log.contains(says), "{args:?}: the error does not name {says}:\n{log}");
+        assert!(t.elapsed() < Duration::from_secs(60), "{args:?}: refused only after {:?}", t.elapsed());
+    }
+}

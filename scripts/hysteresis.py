@@ -1,0 +1,188 @@
+"""Drying and wetting of a confined granular sample: the soil-water hysteresis of the paper.
+
+    yade scripts/hysteresis.py [options]          # small default sample, minutes on 2 cores
+    yade scripts/hysteresis.py --paper            # the paper's setup (3,750 grains, 350^3-class grid)
+    yade scripts/hysteresis.py --help             # every option, with its default
+
+1. Prepare (YADE alone): a cloud of grains with diameters uniform in [d_min, d_max] inside six
+   walls, compressed isotropically by a TriaxialStressController to the confinement (2 kPa),
+   first without friction (dense), then with the friction angle, until the stress is within
+   1 % of the goal and the unbalanced force below 1 %.
+2. Couple (lbmdem.yade.couple): lbm-server computes the water and air in a periodic box that
+   holds the walls' box plus an air margin all round (the walls are DEM-only: the fluid sees
+   the grains). The pores start full of water (a water box filling the walls' box); the
+   walls keep the confinement during the whole run.
+3. Follow the saturation path: drying by evaporation shifts until Sr <= --sr-min, then wetting
+   by condensation shifts until Sr >= --sr-max. Each shift (paper eqs. 8-9) is followed by a
+   relaxation that runs until it has converged (interfaces slower than --motion-tol lu/step,
+   no fluid faster than --speed-tol lu/step, unbalanced force of the grains below
+   --unbalanced-tol, shift fully applied), not for a fixed count (--relax-max bounds it).
+   Each relaxed state is one row of hysteresis.csv: Sr, suction (paper eq. 10), p_cap
+   (eqs. 11-12, with the grain-force cross-check), water clusters, air bubbles, the largest
+   cluster's share of the water.
+4. Plot the paper's Figures 3, 4 and 5 (fig3_suction.png, fig4_pcap.png, fig5_topology.png)
+   and write VTK frames of the fields at the saturations of --vtk-at.
+
+Sr is the water volume over the pore volume of the walls' box (box volume minus the grains'),
+so the air margin does not count. The shift per path step is --dxi lattice units when given
+(the paper: 1), else chosen so that Sr changes by about --dsr (interface area known from the
+last analysis), within [0.1, 1] lu.
+"""
+
+import argparse
+import csv
+import json
+import math
+import os
+import sys
+import time
+
+PAPER = {
+    "grains": 3750, "dx": 5e-6, "relax_max": 20000, "dxi": 1.0, "dsr": None, "sr_min": 0.06, "sr_max": 0.99,
+    "margin_lu": 35, "max_points": 200,
+}
+
+
+def options(argv):
+    p = argparse.ArgumentParser(prog="yade scripts/hysteresis.py", description=__doc__.splitlines()[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--paper", action="store_true", help="the paper's setup: " + json.dumps(PAPER))
+    g = p.add_argument_group("sample (paper Table 1)")
+    g.add_argument("--grains", type=int, default=30, help="number of grains (paper: 3750)")
+    g.add_argument("--d-min", type=float, default=80e-6, help="smallest diameter (m)")
+    g.add_argument("--d-max", type=float, default=108e-6, help="largest diameter (m)")
+    g.add_argument("--density", type=float, default=2600.0, help="grain density (kg/m^3)")
+    g.add_argument("--young", type=float, default=110e6, help="contact stiffness E (Pa)")
+    g.add_argument("--stiffness-ratio", type=float, default=0.3, help="tangential / normal stiffness")
+    g.add_argument("--friction", type=float, default=30.0, help="inter-particle friction angle (deg)")
+    g.add_argument("--confinement", type=float, default=2000.0, help="isotropic confining pressure (Pa)")
+    g.add_argument("--damping", type=float, default=0.2, help="NewtonIntegrator damping")
+    g.add_argument("--seed", type=int, default=1, help="seed of the grain cloud")
+    g = p.add_argument_group("fluid")
+    g.add_argument("--dx", type=float, default=10e-6, help="lattice spacing (m) (paper: 5e-6)")
+    g.add_argument("--margin-lu", type=int, default=4, help="air margin around the walls' box (lattice units)")
+    g.add_argument("--inset-lu", type=float, default=1.0,
+                   help="the initial water fills the walls' box less this much on every side (lu): Sr starts near 0.96")
+    g.add_argument("--theta", type=float, default=25.0, help="contact angle (deg)")
+    g.add_argument("--surface-tension", type=float, default=0.072, help="N/m")
+    g.add_argument("--water-viscosity", type=float, default=4e-5,
+                   help="kinematic viscosity of water (m^2/s), scaled up from 1e-6 (as scenes/bridge.toml) so "
+                        "that the lattice surface tension is ~0.005 (docs/hysteresis.md)")
+    g.add_argument("--air-viscosity", type=float, default=1.5e-5, help="m^2/s")
+    g.add_argument("--tau-water", type=float, default=0.8, help="relaxation time of water (sets dt)")
+    g.add_argument("--width", type=float, default=4.0, help="interface width W (lattice units)")
+    g.add_argument("--backend", choices=["gpu", "cpu"], default=None, help="lbm-server backend (default gpu)")
+    g = p.add_argument_group("saturation path")
+    g.add_argument("--sr-min", type=float, default=0.15, help="drying ends at this Sr (paper: 0.06)")
+    g.add_argument("--sr-max", type=float, default=0.97, help="wetting ends at this Sr (paper: ~1)")
+    g.add_argument("--dxi", type=float, default=None, help="fixed shift per path step (lu; paper: 1)")
+    g.add_argument("--dsr", type=float, default=0.1, help="target change of Sr per path step when --dxi is not given")
+    g.add_argument("--max-points", type=int, default=30, help="most path steps in all")
+    g = p.add_argument_group("relaxation after each shift")
+    g.add_argument("--exchange-steps", type=int, default=2,
+                   help="LBM steps per DEM-LBM exchange (the loads are held in between: 10 let grains in narrow wet gaps oscillate to blow-up)")
+    g.add_argument("--relax-every", type=int, default=250, help="LBM steps between two convergence checks")
+    g.add_argument("--relax-max", type=int, default=2000, help="most LBM steps of one relaxation")
+    g.add_argument("--motion-tol", type=float, default=2e-4, help="interface speed at convergence (lu/step)")
+    g.add_argument("--speed-tol", type=float, default=5e-3, help="largest fluid speed at convergence (lu/step)")
+    g.add_argument("--unbalanced-tol", type=float, default=0.1, help="YADE unbalancedForce at convergence")
+    g = p.add_argument_group("output")
+    g.add_argument("--out", default="out/hysteresis", help="output folder")
+    g.add_argument("--vtk-at", default="0.9,0.6,0.3", help="write a VTK frame when Sr first crosses these")
+    g = p.add_argument_group("checkpoint and restart")
+    g.add_argument("--checkpoint-every", type=int, default=1,
+                   help="checkpoint (fluid + YADE + path) after every this many path points; 0: never")
+    g.add_argument("--resume", metavar="DIR", default=None,
+                   help="continue the run in DIR from its last checkpoint (its options.json holds the options)")
+    g.add_argument("--stop-after", type=int, default=0, help="stop (resumable) after this many path points; 0: run to the end")
+    a = p.parse_args(argv)
+    if a.resume:
+        path = os.path.join(a.resume, "options.json")
+        try:
+            with open(path) as f:
+                saved = json.load(f)
+        except OSError as e:
+            p.error(f"--resume {a.resume}: cannot read {path}: {e}")
+        for k in ("checkpoint.json", "checkpoint.yade.gz", "checkpoint.lbm"):
+            if not os.path.exists(os.path.join(a.resume, k)):
+                p.error(f"--resume {a.resume}: {k} is missing: no checkpoint to resume from")
+        stop, every = a.stop_after, a.checkpoint_every
+        for k, v in saved.items():
+            setattr(a, k, v)
+        a.resume, a.stop_after, a.checkpoint_every = saved["out"], stop, every
+        return a
+    if a.paper:
+        for k, v in PAPER.items():
+            setattr(a, k, v)
+    if not (0 < a.d_min <= a.d_max):
+        p.error(f"--d-min {a.d_min} and --d-max {a.d_max}: need 0 < d_min <= d_max")
+    if not (0 < a.sr_min < a.sr_max <= 1):
+        p.error(f"--sr-min {a.sr_min} and --sr-max {a.sr_max}: need 0 < sr_min < sr_max <= 1")
+    if a.dxi is not None and not (0 < a.dxi <= 10):
+        p.error(f"--dxi {a.dxi}: need 0 < dxi <= 10 lattice units")
+    if a.grains < 2:
+        p.error("--grains: need at least 2")
+    a.vtk_at = sorted((float(x) for x in a.vtk_at.split(",") if x.strip()), reverse=True)
+    return a
+
+
+def log(msg):
+    print(f"[hysteresis {time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+def estimate(a):
+    """Box, grid, memory and time of the run, before any work (printed; --paper needs it)."""
+    rm = 0.25 * (a.d_min + a.d_max)
+    vg = a.grains * 4.0 / 3.0 * math.pi * rm ** 3 * (1 + ((a.d_max - a.d_min) / (a.d_min + a.d_max)) ** 2)
+    side = (vg / 0.6) ** (1 / 3)  # a confined packing of porosity ~0.4
+    n = math.ceil(side / a.dx) + 2 * a.margin_lu
+    nodes = n ** 3
+    gib = nodes * 112 / 2 ** 30  # D3Q19 + D3Q7 in 4 bytes, phi, flags (docs/performance.md)
+    return side, n, nodes, gib
+
+
+def main(argv):
+    a = options(argv)
+    side, n, nodes, gib = estimate(a)
+    log(f"{a.grains} grains, D {a.d_min * 1e6:.0f}-{a.d_max * 1e6:.0f} um; confined box ~{side * 1e3:.3f} mm; "
+        f"fluid grid ~{n}^3 = {nodes / 1e6:.2f} M nodes of {a.dx * 1e6:g} um, ~{gib:.2f} GiB on the device")
+    log(f"path Sr -> {a.sr_min} -> {a.sr_max}, up to {a.max_points} steps of at most {a.relax_max} LBM steps: "
+        f"~{nodes * a.relax_max * a.max_points / 5e6 / 3600:.1f} h at 5 MLUPS (lavapipe), "
+        f"~{nodes * a.relax_max * a.max_points / 3e9 / 60:.1f} min at 3 GLUPS (a data-centre GPU), at most")
+    from yade import O
+    import hysteresis_run as hr
+    t0 = time.time()
+    if a.resume:
+        s, state = hr.resume_sample(O, a, log)
+    else:
+        os.makedirs(a.out, exist_ok=True)
+        with open(os.path.join(a.out, "options.json"), "w") as f:
+            json.dump({k: v for k, v in vars(a).items() if k not in ("resume", "stop_after")}, f, indent=1)
+        s, state = hr.prepare(O, a, log), None
+        log(f"prepared in {time.time() - t0:.0f} s: {len(s.spheres)} grains, box {s.size_mm()} mm, porosity "
+            f"{s.porosity():.3f}, mean wall stress {-s.triax.meanStress:.0f} Pa")
+    run = hr.Run(O, a, s, log, state)
+    finished = run.path()
+    run.close()
+    if not finished:
+        return
+    import plot_hysteresis
+    plot_hysteresis.plot(os.path.join(a.out, "hysteresis.csv"), a.out)
+    log(f"done in {time.time() - t0:.0f} s: {a.out}/hysteresis.csv, fig3_suction.png, fig4_pcap.png, "
+        f"fig5_topology.png")
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
+    try:
+        main(sys.argv[1:])
+    except SystemExit as e:
+        sys.stdout.flush()
+        os._exit(e.code if isinstance(e.code, int) else 1)
+    except BaseException:
+        import traceback
+        traceback.print_exc()
+        sys.stdout.flush()
+        os._exit(1)
+    sys.stdout.flush()
+    os._exit(0)

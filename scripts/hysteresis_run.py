@@ -1,0 +1,337 @@
+"""The two halves of scripts/hysteresis.py: the YADE sample (``prepare``) and the coupled
+saturation path (``Run``). See scripts/hysteresis.py for what the run does and
+docs/hysteresis.md for the results."""
+
+import csv
+import math
+import os
+import time
+
+from lbmdem.stress import box_of, stresses
+
+
+class Sample:
+    """A confined packing: sphere ids, wall ids (utils.aabbWalls order) and the controller."""
+
+    def __init__(self, O, spheres, walls, triax):
+        self.O, self.spheres, self.walls, self.triax = O, spheres, walls, triax
+
+    def box(self):
+        return box_of(self.O, self.walls)
+
+    def solid_volume(self):
+        return sum(4.0 / 3.0 * math.pi * self.O.bodies[i].shape.radius ** 3 for i in self.spheres)
+
+    def pore_volume(self):
+        return self.box()[2] - self.solid_volume()
+
+    def porosity(self):
+        return self.pore_volume() / self.box()[2]
+
+    def size_mm(self):
+        lo, hi, _ = self.box()
+        return "x".join(f"{(hi[k] - lo[k]) * 1e3:.3f}" for k in range(3))
+
+
+def settle(O, triax, goal, log, what, max_iter=400000, chunk=1000):
+    """Run until the mean wall stress is within 1 % of ``goal`` (Pa, compression positive) and
+    the unbalanced force below 1 %; error if ``max_iter`` iterations do not get there."""
+    from yade import utils
+    done = 0
+    while done < max_iter:
+        O.run(chunk, True)
+        done += chunk
+        p, unb = -triax.meanStress, utils.unbalancedForce()
+        if abs(p - goal) <= 0.01 * goal and unb <= 0.01:
+            log(f"{what}: {done} iterations, wall stress {p:.0f} Pa, unbalanced force {unb:.4f}")
+            return
+    raise RuntimeError(f"{what}: not settled after {max_iter} iterations (wall stress {p:.0f} Pa for a goal of "
+                       f"{goal:.0f} Pa, unbalanced force {unb:.3f})")
+
+
+def resume_sample(O, a, log):
+    """The sample and path state saved by ``Run.checkpoint`` in ``a.out``."""
+    import json
+    from yade.wrapper import TriaxialStressController
+    with open(os.path.join(a.out, "checkpoint.json")) as f:
+        state = json.load(f)
+    O.load(os.path.join(a.out, "checkpoint.yade.gz"))
+    if O.iter != state["iter"]:
+        raise RuntimeError(f"checkpoint.yade.gz is at DEM iteration {O.iter}, checkpoint.json at {state['iter']}: "
+                           "they are not from the same checkpoint")
+    triax = next(e for e in O.engines if isinstance(e, TriaxialStressController))
+    log(f"resuming {a.out} at point {state['points']} ({state['phase']}, Sr {state['sr']:.3f}), DEM iteration {O.iter}")
+    return Sample(O, state["spheres"], state["walls"], triax), state
+
+
+def prepare(O, a, log):
+    """A cloud of ``a.grains`` spheres, diameters uniform in [d_min, d_max], compressed by six
+    walls to ``a.confinement``: frictionless first (a dense packing), then with the friction."""
+    from yade import pack, utils
+    from yade.wrapper import (Bo1_Box_Aabb, Bo1_Sphere_Aabb, ForceResetter, FrictMat, Ig2_Box_Sphere_ScGeom,
+                              Ig2_Sphere_Sphere_ScGeom, InsertionSortCollider, InteractionLoop,
+                              Ip2_FrictMat_FrictMat_FrictPhys, Law2_ScGeom_FrictPhys_CundallStrack, NewtonIntegrator,
+                              TriaxialStressController)
+    O.reset()
+    rm = 0.25 * (a.d_min + a.d_max)
+    fuzz = (a.d_max - a.d_min) / (a.d_max + a.d_min)
+    solids = a.grains * 4.0 / 3.0 * math.pi * rm ** 3
+    side = (solids / 0.15) ** (1 / 3)  # a loose cloud (porosity 0.85: makeCloud fills ~0.3 at most)
+    gmat = O.materials.append(FrictMat(young=a.young, poisson=a.stiffness_ratio, frictionAngle=0.0,
+                                       density=a.density, label="grains"))
+    wmat = O.materials.append(FrictMat(young=a.young, poisson=a.stiffness_ratio, frictionAngle=0.0, density=0,
+                                       label="walls"))
+    walls = [O.bodies.append(w) for w in utils.aabbWalls([(0, 0, 0), (side, side, side)], thickness=0, material=wmat)]
+    sp = pack.SpherePack()
+    sp.makeCloud((0, 0, 0), (side, side, side), rMean=rm, rRelFuzz=fuzz, num=a.grains, seed=a.seed)
+    if len(sp) != a.grains:
+        raise RuntimeError(f"the cloud holds {len(sp)} grains, {a.grains} were asked for")
+    spheres = list(sp.toSimulation(material=gmat))
+    triax = TriaxialStressController(thickness=0, stressMask=7, internalCompaction=False, goal1=-a.confinement,
+                                     goal2=-a.confinement, goal3=-a.confinement, max_vel=0.05, label="triax")
+    O.engines = [
+        ForceResetter(),
+        InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Box_Aabb()]),
+        InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Box_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_FrictPhys()],
+                        [Law2_ScGeom_FrictPhys_CundallStrack()]),
+        triax,
+        NewtonIntegrator(damping=a.damping, gravity=(0, 0, 0)),
+    ]
+    O.dt = 0.5 * utils.PWaveTimeStep()
+    settle(O, triax, a.confinement, log, "frictionless compaction")
+    # Friction on (grain-grain only: the walls stay frictionless, min rule of Ip2_FrictMat).
+    O.materials[gmat].frictionAngle = math.radians(a.friction)
+    tan = math.tan(math.radians(a.friction))
+    for i in O.interactions:
+        if i.isReal and i.id1 not in walls and i.id2 not in walls:
+            i.phys.tangensOfFrictionAngle = tan
+    settle(O, triax, a.confinement, log, f"friction {a.friction:g} deg")
+    return Sample(O, spheres, walls, triax)
+
+
+def scene_toml(a, size, water_lo, water_hi):
+    """The fluid scene: a periodic box of air with the walls' box full of water."""
+    v = lambda x: "[" + ", ".join(f"{c:.9e}" for c in x) + "]"  # noqa: E731
+    return f"""
+# scripts/hysteresis.py: periodic box = walls' box + {a.margin_lu} lu of air all round
+[domain]
+size_m = {v(size)}
+dx_m = {a.dx:.9e}
+[fluid]
+surface_tension_n_m = {a.surface_tension}
+[fluid.water]
+density_kg_m3 = 1000.0
+kinematic_viscosity_m2_s = {a.water_viscosity}
+[fluid.air]
+density_kg_m3 = 1.2
+kinematic_viscosity_m2_s = {a.air_viscosity}
+[numerics]
+tau_water = {a.tau_water}
+interface_width_lu = {a.width}
+[[water]]
+shape = "box"
+min_m = {v(water_lo)}
+max_m = {v(water_hi)}
+kind = "drop"
+[[materials]]
+contact_angle_deg = {a.theta}
+[guards]
+check_every_steps = 250
+# The water books overcount for moving wet grains (docs/validation.md section 7); the
+# water change is recorded in hysteresis.csv instead of stopping the run.
+max_mass_drift = 10
+"""
+
+
+COLUMNS = ["point", "phase", "saturation", "saturation_domain", "suction_kpa", "p_cap_kpa", "p_cap_grain_kpa",
+           "p_total_kpa", "p_cont_kpa", "clusters", "bubbles", "largest_cluster_share", "unresolved_share",
+           "dxi_lu", "relax_steps", "converged", "interface_speed_lu", "max_speed_lu", "unbalanced",
+           "water_change_rel", "lbm_steps", "dem_iterations", "wall_s"]
+
+
+class Run:
+    """The coupled saturation path of a prepared sample, or of one resumed from a checkpoint
+    (``state``: what ``checkpoint`` saved)."""
+
+    def __init__(self, O, a, s, log, state=None):
+        from lbmdem.yade import couple
+        self.O, self.a, self.s, self.log = O, a, s, log
+        if state is None:
+            lo, hi, _ = s.box()
+            margin = a.margin_lu * a.dx
+            self.origin = [lo[k] - margin for k in range(3)]
+            size = [math.ceil((hi[k] - lo[k] + 2 * margin) / a.dx - 1e-9) * a.dx for k in range(3)]
+            inset = a.inset_lu * a.dx
+            water_lo = [lo[k] - self.origin[k] + inset for k in range(3)]
+            water_hi = [hi[k] - self.origin[k] - inset for k in range(3)]
+            self.scene = scene_toml(a, size, water_lo, water_hi)
+            # LBM time step (scene rule: nu = (tau - 1/2) / 3 dx^2 / dt); the DEM step is cut so
+            # that an exchange of m DEM steps is exactly `exchange_steps` LBM steps.
+            self.dt = (a.tau_water - 0.5) / 3.0 * a.dx ** 2 / a.water_viscosity
+            span = a.exchange_steps * self.dt
+            self.m = max(1, math.ceil(span / O.dt))
+            O.dt = span / self.m
+            self.points, self.phase, self.sr, self.wall0 = 0, "start", None, 0.0
+            self.vtk_left = {"drying": list(a.vtk_at), "wetting": sorted(a.vtk_at)}
+            self.rows = []
+            resume = None
+        else:
+            self.origin, self.scene, self.dt, self.m = state["origin"], state["scene"], state["dt"], state["m"]
+            self.points, self.phase, self.sr, self.wall0 = state["points"], state["phase"], state["sr"], state["wall_s"]
+            self.vtk_left, self.rows = state["vtk_left"], state["rows"]
+            resume = os.path.join(a.out, "checkpoint.lbm")
+        self.coupling = couple(self.scene, bodies=s.spheres, substeps=self.m, out_dir=a.out, origin=self.origin,
+                               backend=a.backend, diagnostics_every=25, resume=resume)
+        if abs(self.coupling.bridge.dt / self.dt - 1) > 1e-9:
+            raise RuntimeError(f"lbm-server's dt {self.coupling.bridge.dt} s is not the expected {self.dt} s")
+        grid = "x".join(str(x) for x in self.coupling.bridge.lattice)
+        log(f"{'resumed' if state else 'coupled'}: {grid} nodes, LBM dt {self.dt:.3e} s, DEM dt {O.dt:.3e} s, "
+            f"{self.m} DEM steps per exchange of {a.exchange_steps} LBM steps")
+        self.csv_path = os.path.join(a.out, "hysteresis.csv")
+        if state is not None and os.path.exists(self.csv_path):
+            # Rows the interrupted run wrote after its checkpoint are kept aside, not lost.
+            os.replace(self.csv_path, os.path.join(a.out, f"hysteresis.interrupted-{time.strftime('%Y%m%d-%H%M%S')}.csv"))
+        self.csv_file = open(self.csv_path, "w", newline="")
+        self.csv = csv.writer(self.csv_file)
+        self.csv.writerow(COLUMNS)
+        self.csv.writerows(self.rows)
+        self.csv_file.flush()
+        frames = os.path.join(a.out, "frames.csv")
+        new = state is None or not os.path.exists(frames)
+        self.frames_file = open(frames, "w" if new else "a", newline="")
+        self.frames = csv.writer(self.frames_file)
+        if new:
+            self.frames.writerow(["phase", "saturation", "lbm_step", "file"])
+        self.started = time.time() - self.wall0
+
+    def exchanges(self, k):
+        if k > 0:
+            self.O.run(k * self.m, True)
+
+    def look(self, k):
+        """Run k exchanges, the last with the water analysis."""
+        self.exchanges(k - 1)
+        self.coupling.analyse()
+        self.exchanges(1)
+        return self.coupling.analysis, self.coupling.last
+
+    def saturation(self, info):
+        return info["water_volume"] / self.s.pore_volume()
+
+    def relax(self):
+        """Run until converged (see scripts/hysteresis.py), at most --relax-max LBM steps."""
+        from yade import utils
+        a = self.a
+        start = self.coupling.last["lbm_steps_total"] if self.coupling.last else None
+        k = max(1, a.relax_every // a.exchange_steps)
+        while True:
+            an, info = self.look(k)
+            if start is None:  # a resumed run: the relaxation starts at its first exchange
+                start = info["lbm_steps_total"] - info["lbm_steps"]
+            steps = info["lbm_steps_total"] - start
+            interval = an["motion_interval"] / self.dt
+            speed_i = an["interface_motion"] / a.dx / interval if interval > 0 else math.inf
+            speed_u = info["max_mach"] / math.sqrt(3.0)
+            unb = utils.unbalancedForce()
+            pending = info["shift_pending"]
+            converged = (pending == 0 and speed_i <= a.motion_tol and speed_u <= a.speed_tol
+                         and unb <= a.unbalanced_tol)
+            if converged or steps >= a.relax_max:
+                return {"steps": steps, "converged": converged, "speed_i": speed_i, "speed_u": speed_u, "unb": unb,
+                        "analysis": an, "info": info}
+
+    def record(self, dxi, r):
+        an, info = r["analysis"], r["info"]
+        st = stresses(self.O, self.s.walls, self.s.spheres, self.coupling.forces)
+        sr = self.saturation(info)
+        self.sr = sr
+        kpa = lambda x: x / 1000.0  # noqa: E731
+        phase = self.phase
+        row = [self.points, phase, sr, an["saturation"], kpa(an["suction"]), kpa(st["p_cap"]),
+               kpa(st["p_cap_grain"]), kpa(-st["p"]), kpa(-st["p_cont"]), an["clusters"], an["bubbles"],
+               an["largest_cluster_share"], an["unresolved_share"], dxi, r["steps"], int(r["converged"]),
+               r["speed_i"], r["speed_u"], r["unb"], info["water_change_rel"], info["lbm_steps_total"], self.O.iter,
+               time.time() - self.started]
+        self.rows.append(row)
+        self.csv.writerow(row)
+        self.csv_file.flush()
+        self.points += 1
+        el = time.time() - self.started
+        a = self.a
+        todo = (sr - a.sr_min + a.sr_max - a.sr_min) if phase != "wetting" else (a.sr_max - sr)
+        eta = el / self.points * max(0.0, todo) / (a.dsr or 0.05)
+        self.log(f"{phase:8s} Sr {sr:.3f}  s {kpa(an['suction']):7.3f} kPa  p_cap {kpa(st['p_cap']):7.3f} kPa "
+                 f"(grain form {kpa(st['p_cap_grain']):7.3f})  clusters {an['clusters']:3d}  bubbles {an['bubbles']:3d}  "
+                 f"relaxed {r['steps']} steps{'' if r['converged'] else ' (not converged)'}  ETA ~{eta / 60:.1f} min")
+        for t in list(self.vtk_left.get(phase, [])):
+            if (phase == "drying" and sr <= t) or (phase == "wetting" and sr >= t):
+                self.vtk_left[phase].remove(t)
+                self.coupling.frame()
+                self.exchanges(1)
+                step = self.coupling.last["lbm_steps_total"]
+                self.frames.writerow([phase, sr, step, f"frame_{step:08d}.vti"])
+                self.frames_file.flush()
+
+    def checkpoint(self):
+        """Fluid (checkpoint.lbm), DEM (checkpoint.yade.gz) and path (checkpoint.json) at one
+        exchange boundary: the server saves the state at the end of the exchange's interval,
+        YADE once it has run that interval."""
+        import json
+        self.coupling.checkpoint()
+        self.exchanges(1)
+        out = self.a.out
+        self.O.save(os.path.join(out, "checkpoint.yade.gz"))
+        state = {"origin": self.origin, "scene": self.scene, "dt": self.dt, "m": self.m, "points": self.points,
+                 "phase": self.phase, "sr": self.sr, "wall_s": time.time() - self.started, "vtk_left": self.vtk_left,
+                 "rows": self.rows, "spheres": self.s.spheres, "walls": self.s.walls, "iter": self.O.iter,
+                 "time": self.O.time}
+        tmp = os.path.join(out, "checkpoint.json.tmp")
+        with open(tmp, "w") as f:
+            json.dump(state, f)
+        os.replace(tmp, os.path.join(out, "checkpoint.json"))
+        self.log(f"checkpoint at point {self.points} (DEM iteration {self.O.iter}) in {out}")
+
+    def next_dxi(self):
+        a = self.a
+        if a.dxi is not None:
+            return a.dxi
+        area = self.coupling.analysis["interface_area"] if self.coupling.analysis else 0.0
+        if area <= 0:
+            return 1.0
+        return min(1.0, max(0.1, a.dsr * self.s.pore_volume() / area / a.dx))
+
+    def path(self):
+        a = self.a
+        if self.points == 0:
+            self.record(0.0, self.relax())
+            self.phase = "drying"
+            self.maybe_checkpoint()
+        while self.points < a.max_points:
+            if self.phase in ("start", "drying") and self.sr <= a.sr_min:
+                self.phase = "wetting"
+            if self.phase == "wetting" and self.sr >= a.sr_max:
+                break
+            if self.phase == "start":
+                self.phase = "drying"
+            dxi = self.next_dxi()
+            before = self.sr
+            self.coupling.shift(-dxi if self.phase == "drying" else dxi)
+            self.record(dxi, self.relax())
+            self.maybe_checkpoint()
+            if self.phase == "wetting" and self.sr <= before:
+                self.log(f"wetting stalled at Sr {self.sr:.3f} (no interface left to move): stopping")
+                break
+            if a.stop_after and self.points >= a.stop_after:
+                self.log(f"stopping after {self.points} points (--stop-after); resume with --resume {a.out}")
+                return False
+        return True
+
+    def maybe_checkpoint(self):
+        k = self.a.checkpoint_every
+        if k and self.points % k == 0:
+            self.checkpoint()
+
+    def close(self):
+        self.coupling.close()
+        self.csv_file.close()
+        self.frames_file.close()
