@@ -52,10 +52,18 @@ def options(argv):
     g.add_argument("--d-min", type=float, default=80e-6, help="smallest diameter (m)")
     g.add_argument("--d-max", type=float, default=108e-6, help="largest diameter (m)")
     g.add_argument("--density", type=float, default=2600.0, help="grain density (kg/m^3)")
+    g.add_argument("--density-scale", type=float, default=10.0,
+                   help="DEM mass scaling (quasi-static: the forces and stresses of relaxed states do not depend on "
+                        "it). At 1, grains in narrow wet pores, where the fluid's added mass exceeds theirs, "
+                        "oscillate to blow-up under the explicit fluid-grain coupling (docs/hysteresis.md)")
     g.add_argument("--young", type=float, default=110e6, help="contact stiffness E (Pa)")
     g.add_argument("--stiffness-ratio", type=float, default=0.3, help="tangential / normal stiffness")
     g.add_argument("--friction", type=float, default=30.0, help="inter-particle friction angle (deg)")
     g.add_argument("--confinement", type=float, default=2000.0, help="isotropic confining pressure (Pa)")
+    g.add_argument("--inertia-scale", type=float, default=100.0,
+                   help="extra scaling of the grains' rotational inertia in the coupled run (on top of --density-scale): "
+                        "a grain spinning in a wet gap of a lattice unit feels a fluid torque stiff enough to make the "
+                        "explicit coupling of rotation unstable at 10x (docs/hysteresis.md)")
     g.add_argument("--damping", type=float, default=0.2, help="NewtonIntegrator damping")
     g.add_argument("--seed", type=int, default=1, help="seed of the grain cloud")
     g = p.add_argument_group("fluid")
@@ -73,10 +81,10 @@ def options(argv):
     g.add_argument("--width", type=float, default=4.0, help="interface width W (lattice units)")
     g.add_argument("--backend", choices=["gpu", "cpu"], default=None, help="lbm-server backend (default gpu)")
     g = p.add_argument_group("saturation path")
-    g.add_argument("--sr-min", type=float, default=0.15, help="drying ends at this Sr (paper: 0.06)")
-    g.add_argument("--sr-max", type=float, default=0.97, help="wetting ends at this Sr (paper: ~1)")
+    g.add_argument("--sr-min", type=float, default=0.25, help="drying ends at this Sr (paper: 0.06)")
+    g.add_argument("--sr-max", type=float, default=0.9, help="wetting ends at this Sr (paper: ~1)")
     g.add_argument("--dxi", type=float, default=None, help="fixed shift per path step (lu; paper: 1)")
-    g.add_argument("--dsr", type=float, default=0.1, help="target change of Sr per path step when --dxi is not given")
+    g.add_argument("--dsr", type=float, default=0.12, help="target change of Sr per path step when --dxi is not given")
     g.add_argument("--max-points", type=int, default=30, help="most path steps in all")
     g = p.add_argument_group("relaxation after each shift")
     g.add_argument("--exchange-steps", type=int, default=2,
@@ -84,7 +92,9 @@ def options(argv):
     g.add_argument("--relax-every", type=int, default=250, help="LBM steps between two convergence checks")
     g.add_argument("--relax-max", type=int, default=2000, help="most LBM steps of one relaxation")
     g.add_argument("--motion-tol", type=float, default=2e-4, help="interface speed at convergence (lu/step)")
-    g.add_argument("--speed-tol", type=float, default=5e-3, help="largest fluid speed at convergence (lu/step)")
+    g.add_argument("--speed-tol", type=float, default=2e-2,
+                   help="largest fluid speed at convergence (lu/step): a guard against violent flow; the spurious "
+                        "currents of a wetted packing sit at 0.005-0.015")
     g.add_argument("--unbalanced-tol", type=float, default=0.1, help="YADE unbalancedForce at convergence")
     g = p.add_argument_group("output")
     g.add_argument("--out", default="out/hysteresis", help="output folder")
@@ -120,6 +130,10 @@ def options(argv):
         p.error(f"--sr-min {a.sr_min} and --sr-max {a.sr_max}: need 0 < sr_min < sr_max <= 1")
     if a.dxi is not None and not (0 < a.dxi <= 10):
         p.error(f"--dxi {a.dxi}: need 0 < dxi <= 10 lattice units")
+    if not a.density_scale >= 1:
+        p.error(f"--density-scale {a.density_scale}: need >= 1")
+    if not a.inertia_scale >= 1:
+        p.error(f"--inertia-scale {a.inertia_scale}: need >= 1")
     if a.grains < 2:
         p.error("--grains: need at least 2")
     a.vtk_at = sorted((float(x) for x in a.vtk_at.split(",") if x.strip()), reverse=True)

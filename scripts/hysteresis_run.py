@@ -78,7 +78,7 @@ def prepare(O, a, log):
     solids = a.grains * 4.0 / 3.0 * math.pi * rm ** 3
     side = (solids / 0.15) ** (1 / 3)  # a loose cloud (porosity 0.85: makeCloud fills ~0.3 at most)
     gmat = O.materials.append(FrictMat(young=a.young, poisson=a.stiffness_ratio, frictionAngle=0.0,
-                                       density=a.density, label="grains"))
+                                       density=a.density * a.density_scale, label="grains"))
     wmat = O.materials.append(FrictMat(young=a.young, poisson=a.stiffness_ratio, frictionAngle=0.0, density=0,
                                        label="walls"))
     walls = [O.bodies.append(w) for w in utils.aabbWalls([(0, 0, 0), (side, side, side)], thickness=0, material=wmat)]
@@ -144,7 +144,7 @@ max_mass_drift = 10
 
 
 COLUMNS = ["point", "phase", "saturation", "saturation_domain", "suction_kpa", "p_cap_kpa", "p_cap_grain_kpa",
-           "p_total_kpa", "p_cont_kpa", "clusters", "bubbles", "largest_cluster_share", "unresolved_share",
+           "p_total_kpa", "p_cont_kpa", "porosity", "clusters", "bubbles", "largest_cluster_share", "unresolved_share",
            "dxi_lu", "relax_steps", "converged", "interface_speed_lu", "max_speed_lu", "unbalanced",
            "water_change_rel", "lbm_steps", "dem_iterations", "wall_s"]
 
@@ -172,6 +172,9 @@ class Run:
             self.m = max(1, math.ceil(span / O.dt))
             O.dt = span / self.m
             self.points, self.phase, self.sr, self.wall0 = 0, "start", None, 0.0
+            for i in s.spheres:
+                st = O.bodies[i].state
+                st.inertia = st.inertia * a.inertia_scale
             self.vtk_left = {"drying": list(a.vtk_at), "wetting": sorted(a.vtk_at)}
             self.rows = []
             resume = None
@@ -248,7 +251,7 @@ class Run:
         kpa = lambda x: x / 1000.0  # noqa: E731
         phase = self.phase
         row = [self.points, phase, sr, an["saturation"], kpa(an["suction"]), kpa(st["p_cap"]),
-               kpa(st["p_cap_grain"]), kpa(-st["p"]), kpa(-st["p_cont"]), an["clusters"], an["bubbles"],
+               kpa(st["p_cap_grain"]), kpa(-st["p"]), kpa(-st["p_cont"]), self.s.porosity(), an["clusters"], an["bubbles"],
                an["largest_cluster_share"], an["unresolved_share"], dxi, r["steps"], int(r["converged"]),
                r["speed_i"], r["speed_u"], r["unb"], info["water_change_rel"], info["lbm_steps_total"], self.O.iter,
                time.time() - self.started]
