@@ -87,8 +87,11 @@ def prepare(O, a, log):
     if len(sp) != a.grains:
         raise RuntimeError(f"the cloud holds {len(sp)} grains, {a.grains} were asked for")
     spheres = list(sp.toSimulation(material=gmat))
+    # stiffnessUpdateInterval=1: the controller's wall stiffness is not saved by O.save; updated
+    # every iteration, a scene loaded from a checkpoint moves its walls as the original would.
     triax = TriaxialStressController(thickness=0, stressMask=7, internalCompaction=False, goal1=-a.confinement,
-                                     goal2=-a.confinement, goal3=-a.confinement, max_vel=0.05, label="triax")
+                                     goal2=-a.confinement, goal3=-a.confinement, max_vel=0.05,
+                                     stiffnessUpdateInterval=1, label="triax")
     O.engines = [
         ForceResetter(),
         InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Box_Aabb()]),
@@ -177,14 +180,21 @@ class Run:
                 st.inertia = st.inertia * a.inertia_scale
             self.vtk_left = {"drying": list(a.vtk_at), "wetting": sorted(a.vtk_at)}
             self.rows = []
+            self.resumed_at, self.resumed_analysis = None, None
             resume = None
         else:
             self.origin, self.scene, self.dt, self.m = state["origin"], state["scene"], state["dt"], state["m"]
             self.points, self.phase, self.sr, self.wall0 = state["points"], state["phase"], state["sr"], state["wall_s"]
             self.vtk_left, self.rows = state["vtk_left"], state["rows"]
+            # What the uninterrupted run would know at this point: the fluid step of the
+            # checkpoint (relaxations count from it) and the last analysis (the next shift's
+            # size comes from its interface area).
+            self.resumed_at, self.resumed_analysis = state["lbm_steps"], state["analysis"]
             resume = os.path.join(a.out, "checkpoint.lbm")
         self.coupling = couple(self.scene, bodies=s.spheres, substeps=self.m, out_dir=a.out, origin=self.origin,
                                backend=a.backend, diagnostics_every=25, resume=resume)
+        if self.resumed_analysis is not None:
+            self.coupling.analysis = self.resumed_analysis
         if abs(self.coupling.bridge.dt / self.dt - 1) > 1e-9:
             raise RuntimeError(f"lbm-server's dt {self.coupling.bridge.dt} s is not the expected {self.dt} s")
         grid = "x".join(str(x) for x in self.coupling.bridge.lattice)
@@ -225,12 +235,11 @@ class Run:
         """Run until converged (see scripts/hysteresis.py), at most --relax-max LBM steps."""
         from yade import utils
         a = self.a
-        start = self.coupling.last["lbm_steps_total"] if self.coupling.last else None
+        # Before the first exchange: step 0, or the checkpoint's step for a resumed run.
+        start = self.coupling.last["lbm_steps_total"] if self.coupling.last else (self.resumed_at or 0)
         k = max(1, a.relax_every // a.exchange_steps)
         while True:
             an, info = self.look(k)
-            if start is None:  # a resumed run: the relaxation starts at its first exchange
-                start = info["lbm_steps_total"] - info["lbm_steps"]
             steps = info["lbm_steps_total"] - start
             interval = an["motion_interval"] / self.dt
             speed_i = an["interface_motion"] / a.dx / interval if interval > 0 else math.inf
@@ -287,7 +296,8 @@ class Run:
         state = {"origin": self.origin, "scene": self.scene, "dt": self.dt, "m": self.m, "points": self.points,
                  "phase": self.phase, "sr": self.sr, "wall_s": time.time() - self.started, "vtk_left": self.vtk_left,
                  "rows": self.rows, "spheres": self.s.spheres, "walls": self.s.walls, "iter": self.O.iter,
-                 "time": self.O.time}
+                 "time": self.O.time, "lbm_steps": self.coupling.last["lbm_steps_total"],
+                 "analysis": self.coupling.analysis}
         tmp = os.path.join(out, "checkpoint.json.tmp")
         with open(tmp, "w") as f:
             json.dump(state, f)

@@ -10,8 +10,12 @@
 //!   printed: in this small sample wetting lies above drying, the opposite of the paper's
 //!   Fig. 3 (docs/hysteresis.md).
 //! - A run stopped after two path points and resumed from its checkpoint writes the same
-//!   third point as the run that went through (Sr, suction, p_cap to 1e-9 relative: the
-//!   restart is exact up to the order of floating-point sums, which does not change).
+//!   third point as the run that went through: the same steps, iterations, clusters and
+//!   bubbles, Sr within 1e-4 relative, suction and p_cap within 1 % + 0.005 kPa. The fluid
+//!   restarts bit for bit (serve.rs); YADE's saved scene does not hold all of its state (the
+//!   triaxial controller's wall stiffness, now updated every iteration for this reason, was
+//!   worth 2e-4 in Sr), and what remains was measured at 2.5e-6 in Sr and 1.2e-3 in the
+//!   suction of a relaxation stopped mid-way (--relax-max 300 here).
 //! - Bad options are refused before any work, naming the option.
 
 use std::path::{Path, PathBuf};
@@ -163,10 +167,19 @@ fn a_resumed_run_continues_as_the_uninterrupted_one() {
     let (ra, rb) = (rows(&through.path().join("hysteresis.csv")), rows(&stopped.path().join("hysteresis.csv")));
     assert_eq!(ra.len(), 3);
     assert_eq!(rb.len(), 3, "the resumed run should end with 3 points");
-    for k in ["saturation", "suction_kpa", "p_cap_kpa", "p_cap_grain_kpa", "clusters", "bubbles", "lbm_steps", "dem_iterations"] {
+    for k in ["clusters", "bubbles", "lbm_steps", "dem_iterations", "relax_steps"] {
+        assert_eq!(ra[2][k], rb[2][k], "{k}: uninterrupted vs resumed");
+    }
+    for (k, rel, abs) in [
+        ("saturation", 1e-4, 0.0),
+        ("porosity", 1e-4, 0.0),
+        ("suction_kpa", 1e-2, 0.005),
+        ("p_cap_kpa", 1e-2, 0.005),
+        ("p_cap_grain_kpa", 1e-2, 0.005),
+    ] {
         let (x, y) = (num(&ra[2], k), num(&rb[2], k));
-        println!("{k}: uninterrupted {x}, resumed {y}");
-        assert!((x - y).abs() <= 1e-9 * x.abs().max(1e-12), "{k}: uninterrupted {x}, resumed {y}");
+        println!("{k}: uninterrupted {x}, resumed {y}, relative difference {:.1e}", (x - y).abs() / x.abs().max(1e-12));
+        assert!((x - y).abs() <= rel * x.abs() + abs, "{k}: uninterrupted {x}, resumed {y}");
     }
 }
 

@@ -129,6 +129,7 @@ pub struct Analysis {
     pub motion: Option<f64>,
     pub interval: u64,
     pub kinetic_energy: f64,
+    /// phi and flags of this analysis (pressure and velocity dropped).
     fields: crate::solver::Fields,
 }
 
@@ -456,6 +457,8 @@ impl Session {
             None => (None, 0),
         };
         let kinetic_energy = self.solver.diagnostics()?.kinetic_energy;
+        // The next analysis needs only phi and the flags of this one (not 40 bytes a node).
+        let fields = crate::solver::Fields { pressure: Vec::new(), velocity: Vec::new(), ..fields };
         self.analysis = Some(Analysis { step, state, area, motion, interval, kinetic_energy, fields });
         Ok(self.analysis.as_ref().expect("just set"))
     }
