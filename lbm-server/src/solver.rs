@@ -173,16 +173,23 @@ pub trait Solver {
     fn load_state(&mut self, state: SolverState) -> anyhow::Result<()>;
 }
 
-/// Check a state's backend and buffer sizes against what a solver holds.
-pub fn check_state(state: &SolverState, backend: &str, sizes: &[usize], grains: usize) -> anyhow::Result<()> {
+/// The part of `Solver::load_state` both backends share: check the state's backend and
+/// buffer sizes against the solver's, check that `map` was painted where the state's was,
+/// and give the map the state's grain kinematics (no repaint). The caller then copies the
+/// buffers and books.
+pub fn resume_common(state: &SolverState, backend: &str, sizes: &[usize], map: &mut crate::particles::SolidMap) -> anyhow::Result<()> {
     anyhow::ensure!(state.backend == backend, "the checkpoint was written by the {} backend, this solver is {backend}", state.backend);
     let got: Vec<usize> = state.buffers.iter().map(|b| b.len()).collect();
     anyhow::ensure!(got == sizes, "the checkpoint's buffers have {got:?} bytes, this solver's {sizes:?}: a different grid or lattice");
+    let grains = map.grains.len();
     anyhow::ensure!(
         state.grains.len() == grains && state.painted.len() == grains,
         "the checkpoint holds {} grains, this solver {grains}",
         state.grains.len()
     );
+    anyhow::ensure!(state.painted.as_slice() == map.painted(), "the checkpoint's grains were painted elsewhere than this solver's");
+    let r = map.update(&state.grains, crate::particles::solid_map::REPAINT_TOLERANCE)?;
+    anyhow::ensure!(r.is_empty(), "the checkpoint's grains are off their painted centres");
     Ok(())
 }
 

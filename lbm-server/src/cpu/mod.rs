@@ -611,15 +611,12 @@ impl Solver for CpuSolver {
     }
 
     fn load_state(&mut self, s: crate::solver::SolverState) -> anyhow::Result<()> {
-        crate::solver::check_state(&s, "cpu", &[8 * self.h.len(), 8 * self.g.len()], self.map.grains.len())?;
-        anyhow::ensure!(s.painted.as_slice() == self.map.painted(), "the checkpoint's grains were painted elsewhere than this solver's");
+        crate::solver::resume_common(&s, "cpu", &[8 * self.h.len(), 8 * self.g.len()], &mut self.map)?;
         let floats = |b: &[u8]| b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect::<Vec<f64>>();
         self.h = floats(&s.buffers[0]);
         self.g = floats(&s.buffers[1]);
         [self.water_covered, self.water_uncovered, self.water_shifted] = s.books;
         self.step = s.step;
-        let r = self.map.update(&s.grains, REPAINT_TOLERANCE)?;
-        anyhow::ensure!(r.is_empty(), "the checkpoint's grains are off their painted centres");
         self.update_phi();
         Ok(())
     }

@@ -815,15 +815,12 @@ impl Solver for GpuSolver {
 
     fn load_state(&mut self, s: crate::solver::SolverState) -> anyhow::Result<()> {
         let sizes: Vec<usize> = self.pops.iter().map(|b| b.size() as usize).collect();
-        crate::solver::check_state(&s, "gpu", &sizes, self.map.grains.len())?;
-        anyhow::ensure!(s.painted.as_slice() == self.map.painted(), "the checkpoint's grains were painted elsewhere than this solver's");
+        crate::solver::resume_common(&s, "gpu", &sizes, &mut self.map)?;
         for (b, data) in self.pops.iter().zip(&s.buffers) {
             self.ctx.queue.write_buffer(b, 0, data);
         }
         [self.water_covered, self.water_uncovered, self.water_shifted] = s.books;
         self.step = s.step;
-        let r = self.map.update(&s.grains, REPAINT_TOLERANCE)?;
-        anyhow::ensure!(r.is_empty(), "the checkpoint's grains are off their painted centres");
         self.pending = s.pending;
         self.upload_grains();
         self.wait("loading a checkpoint")?;

@@ -123,15 +123,9 @@ impl GrainsCsv {
         Self::open(path, false)
     }
 
-    /// `create`, or with `append` keep what the file holds and add to it (History::open).
+    /// `create`, or with `append` keep what the file holds and add to it (output::open_csv).
     pub fn open(path: &Path, append: bool) -> io::Result<GrainsCsv> {
-        let keep = append && std::fs::metadata(path).is_ok_and(|m| m.len() > 0);
-        let raw = if keep { std::fs::OpenOptions::new().append(true).open(path)? } else { File::create(path)? };
-        let mut file = io::BufWriter::new(raw);
-        if !keep {
-            writeln!(file, "{}", COLUMNS.join(","))?;
-        }
-        file.flush()?;
+        let file = io::BufWriter::new(super::open_csv(path, &COLUMNS, append)?);
         Ok(GrainsCsv { file, path: path.to_path_buf(), rows: 0 })
     }
 

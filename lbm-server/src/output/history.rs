@@ -43,15 +43,9 @@ impl History {
         Self::open(path, false)
     }
 
-    /// `create`, or with `append` keep what the file holds and add to it (a resumed run:
-    /// the rows an interrupted run wrote after its checkpoint stay, its time then restarts).
+    /// `create`, or with `append` keep what the file holds and add to it (output::open_csv).
     pub fn open(path: &Path, append: bool) -> io::Result<History> {
-        let keep = append && std::fs::metadata(path).is_ok_and(|m| m.len() > 0);
-        let mut file = if keep { std::fs::OpenOptions::new().append(true).open(path)? } else { File::create(path)? };
-        if !keep {
-            writeln!(file, "{}", COLUMNS.join(","))?;
-        }
-        file.flush()?;
+        let file = super::open_csv(path, &COLUMNS, append)?;
         Ok(History { file, path: path.to_path_buf(), rows: 0 })
     }
 

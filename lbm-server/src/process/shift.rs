@@ -29,22 +29,51 @@ pub const SUB_SHIFT_LU: f64 = 0.1;
 /// LBM steps between two sub-shifts.
 pub const SUB_SHIFT_STEPS: u64 = 10;
 
-/// The next sub-shift of a pending total (same sign, at most `SUB_SHIFT_LU`).
-pub fn next_sub_shift(pending: f64) -> f64 {
-    pending.clamp(-SUB_SHIFT_LU, SUB_SHIFT_LU)
+/// A shift still to apply (lu, positive for condensation), as sub-shifts of at most
+/// `SUB_SHIFT_LU`, the next one due at LBM step `next_step`, then every `SUB_SHIFT_STEPS`.
+/// Both drivers use it: `shift` below, and a coupled session, which spreads the sub-shifts
+/// over the DEM's intervals (server::session).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Pending {
+    pub left: f64,
+    pub next_step: u64,
+}
+
+impl Pending {
+    /// Add a shift of `dxi` to what is left.
+    pub fn add(&mut self, dxi: f64) {
+        self.left += dxi;
+    }
+
+    /// The sub-shift due at `step`, if any; the one after it is then due `SUB_SHIFT_STEPS`
+    /// later.
+    pub fn take(&mut self, step: u64) -> Option<f64> {
+        if self.left == 0.0 || step < self.next_step {
+            return None;
+        }
+        let d = self.left.clamp(-SUB_SHIFT_LU, SUB_SHIFT_LU);
+        self.left -= d;
+        if self.left.abs() < 1e-9 {
+            self.left = 0.0;
+        }
+        self.next_step = step + SUB_SHIFT_STEPS;
+        Some(d)
+    }
+
+    /// Steps from `step` to the next sub-shift (at least 1); None when nothing is left.
+    pub fn steps_to_next(&self, step: u64) -> Option<u64> {
+        (self.left != 0.0).then(|| self.next_step.saturating_sub(step).max(1))
+    }
 }
 
 /// Shift by `dxi` (any size) in sub-shifts, advancing `SUB_SHIFT_STEPS` after each; returns
-/// the water added (lu^3). The driver of standalone runs and tests; a coupled session spreads
-/// the same sub-shifts over the DEM's intervals (server::session).
+/// the water added (lu^3). The driver of standalone runs and tests.
 pub fn shift(solver: &mut dyn Solver, dxi: f64) -> anyhow::Result<f64> {
     anyhow::ensure!(dxi.is_finite(), "interface shift dxi = {dxi} lu is not finite");
-    let mut left = dxi;
+    let mut pending = Pending { left: dxi, next_step: solver.step_count() };
     let mut added = 0.0;
-    while left.abs() > 1e-12 {
-        let d = next_sub_shift(left);
+    while let Some(d) = pending.take(solver.step_count()) {
         added += solver.shift_interface(d)?;
-        left -= d;
         solver.advance(SUB_SHIFT_STEPS)?;
     }
     Ok(added)

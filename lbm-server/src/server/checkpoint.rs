@@ -25,8 +25,7 @@ pub struct Checkpoint {
     pub ids: Vec<u64>,
     /// Conserved water at the first handshake (lu^3): the drift keeps its reference.
     pub initial_water: f64,
-    pub shift_pending: f64,
-    pub next_shift_step: u64,
+    pub shift: crate::process::shift::Pending,
     pub solver: SolverState,
 }
 

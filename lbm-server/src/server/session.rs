@@ -109,10 +109,8 @@ pub struct Session {
     /// Conserved water at the handshake (lattice units).
     pub initial_water: f64,
     pub last: Diagnostics,
-    /// Interface shift still to apply (lu, + condensation) and the step of the next
-    /// sub-shift (process::shift).
-    pub shift_pending: f64,
-    pub next_shift_step: u64,
+    /// Interface shift still to apply (process::shift).
+    pub shift: crate::process::shift::Pending,
     /// Water the shifts of the current request added (lu^3).
     pub shifted_now: f64,
     /// The last water analysis, and the fields it was made from (for the interface motion).
@@ -160,8 +158,7 @@ impl Session {
             sequence: 0,
             initial_water: 0.0,
             last: Diagnostics::default(),
-            shift_pending: 0.0,
-            next_shift_step: 0,
+            shift: Default::default(),
             shifted_now: 0.0,
             analysis: None,
             scene,
@@ -171,8 +168,7 @@ impl Session {
         if let Some(ck) = resume {
             s.t0_s = ck.t0_s;
             s.initial_water = ck.initial_water;
-            s.shift_pending = ck.shift_pending;
-            s.next_shift_step = ck.next_shift_step;
+            s.shift = ck.shift;
             s.solver.load_state(ck.solver).map_err(|e| format!("resuming from {}: {e:#}", hello.resume_from.as_deref().unwrap_or("")))?;
             s.last = s.solver.diagnostics().map_err(|e| format!("diagnostics: {e:#}"))?;
         } else {
@@ -232,8 +228,7 @@ impl Session {
             origin_m: self.origin_m,
             ids: self.ids.clone(),
             initial_water: self.initial_water,
-            shift_pending: self.shift_pending,
-            next_shift_step: self.next_shift_step,
+            shift: self.shift,
             solver: self.solver.save_state()?,
         })
     }
@@ -393,18 +388,12 @@ impl Session {
         while done < n {
             let at_step = from + done;
             // A pending interface shift goes in one sub-shift at a time (process::shift).
-            if self.shift_pending != 0.0 && at_step >= self.next_shift_step {
-                let d = crate::process::shift::next_sub_shift(self.shift_pending);
+            if let Some(d) = self.shift.take(at_step) {
                 self.shifted_now += self.solver.shift_interface(d).map_err(|e| failed("shifting the interface", at_step, e))?;
-                self.shift_pending -= d;
-                if self.shift_pending.abs() < 1e-9 {
-                    self.shift_pending = 0.0;
-                }
-                self.next_shift_step = at_step + crate::process::shift::SUB_SHIFT_STEPS;
             }
             let mut k = chunk.min(n - done);
-            if self.shift_pending != 0.0 {
-                k = k.min(self.next_shift_step.saturating_sub(at_step).max(1));
+            if let Some(next) = self.shift.steps_to_next(at_step) {
+                k = k.min(next);
             }
             let t = Instant::now();
             if moving {
@@ -439,8 +428,8 @@ impl Session {
     pub fn queue_shift(&mut self, command: Command, amount: f64) {
         match command {
             Command::None => {}
-            Command::Evaporate => self.shift_pending -= amount,
-            Command::Condense => self.shift_pending += amount,
+            Command::Evaporate => self.shift.add(-amount),
+            Command::Condense => self.shift.add(amount),
         }
     }
 
@@ -456,7 +445,9 @@ impl Session {
             Some(a) => (Some(crate::process::relax::interface_motion(&a.fields, &fields, width)), step - a.step),
             None => (None, 0),
         };
-        let kinetic_energy = self.solver.diagnostics()?.kinetic_energy;
+        // The request's diagnostics, when they are of this step (lbmdem asks for both at once).
+        let kinetic_energy =
+            if self.last.step == step { self.last.kinetic_energy } else { self.solver.diagnostics()?.kinetic_energy };
         // The next analysis needs only phi and the flags of this one (not 40 bytes a node).
         let fields = crate::solver::Fields { pressure: Vec::new(), velocity: Vec::new(), ..fields };
         self.analysis = Some(Analysis { step, state, area, motion, interval, kinetic_energy, fields });
@@ -500,7 +491,7 @@ impl Session {
             water_volume_m3: u.volume_m3(d.water_volume),
             water_change_rel: if self.initial_water > 0.0 { d.conserved_water() / self.initial_water - 1.0 } else { 0.0 },
             max_mach: crate::output::si::mach(d.max_speed),
-            shift_pending_lu: self.shift_pending,
+            shift_pending_lu: self.shift.left,
             water_shifted_m3: u.volume_m3(self.shifted_now),
             ..Default::default()
         };
