@@ -14,12 +14,13 @@
    walls keep the confinement during the whole run.
 3. Follow the saturation path: drying by evaporation shifts until Sr <= --sr-min, then wetting
    by condensation shifts until Sr >= --sr-max. Each shift (paper eqs. 8-9) is followed by a
-   relaxation that runs until it has converged (interfaces slower than --motion-tol lu/step,
-   no fluid faster than --speed-tol lu/step, unbalanced force of the grains below
+   relaxation that runs until it has converged (suction changed by less than --suction-tol
+   + --suction-rel-tol |s| since the previous check, interfaces slower than --motion-tol
+   lu/step, no fluid faster than --speed-tol lu/step, unbalanced force of the grains below
    --unbalanced-tol, shift fully applied), not for a fixed count (--relax-max bounds it).
    Each relaxed state is one row of hysteresis.csv: Sr, suction (paper eq. 10), p_cap
    (eqs. 11-12, with the grain-force cross-check), water clusters, air bubbles, the largest
-   cluster's share of the water.
+   cluster's share of the water; relax.csv keeps every check of every relaxation.
 4. Plot the paper's Figures 3, 4 and 5 (fig3_suction.png, fig4_pcap.png, fig5_topology.png)
    and write VTK frames of the fields at the saturations of --vtk-at.
 
@@ -70,31 +71,38 @@ def options(argv):
     g.add_argument("--dx", type=float, default=10e-6, help="lattice spacing (m) (paper: 5e-6)")
     g.add_argument("--margin-lu", type=int, default=4, help="air margin around the walls' box (lattice units)")
     g.add_argument("--inset-lu", type=float, default=1.0,
-                   help="the initial water fills the walls' box less this much on every side (lu): Sr starts near 0.96")
+                   help="the initial water fills the walls' box less this much on every side (lu): Sr starts at 0.81 in "
+                        "the default sample (the shell next to the walls is pore space too)")
     g.add_argument("--theta", type=float, default=25.0, help="contact angle (deg)")
     g.add_argument("--surface-tension", type=float, default=0.072, help="N/m")
-    g.add_argument("--water-viscosity", type=float, default=4e-5,
-                   help="kinematic viscosity of water (m^2/s), scaled up from 1e-6 (as scenes/bridge.toml) so "
-                        "that the lattice surface tension is ~0.005 (docs/hysteresis.md)")
+    g.add_argument("--water-viscosity", type=float, default=1.33333e-5,
+                   help="kinematic viscosity of water (m^2/s), scaled up from 1e-6 so that, with --tau-water, the "
+                        "lattice surface tension is ~0.005 (docs/hysteresis.md)")
     g.add_argument("--air-viscosity", type=float, default=1.5e-5, help="m^2/s")
-    g.add_argument("--tau-water", type=float, default=0.8, help="relaxation time of water (sets dt)")
+    g.add_argument("--tau-water", type=float, default=0.6,
+                   help="relaxation time of water (with --water-viscosity it sets dt): 0.6 lets the water reach "
+                        "capillary equilibrium in 1.7x fewer steps than 0.8 (docs/hysteresis.md)")
     g.add_argument("--width", type=float, default=4.0, help="interface width W (lattice units)")
     g.add_argument("--backend", choices=["gpu", "cpu"], default=None, help="lbm-server backend (default gpu)")
     g = p.add_argument_group("saturation path")
     g.add_argument("--sr-min", type=float, default=0.25, help="drying ends at this Sr (paper: 0.06)")
-    g.add_argument("--sr-max", type=float, default=0.9, help="wetting ends at this Sr (paper: ~1)")
+    g.add_argument("--sr-max", type=float, default=0.85, help="wetting ends once Sr reaches this (paper: ~1)")
     g.add_argument("--dxi", type=float, default=None, help="fixed shift per path step (lu; paper: 1)")
-    g.add_argument("--dsr", type=float, default=0.12, help="target change of Sr per path step when --dxi is not given")
+    g.add_argument("--dsr", type=float, default=0.15, help="target change of Sr per path step when --dxi is not given")
     g.add_argument("--max-points", type=int, default=30, help="most path steps in all")
     g = p.add_argument_group("relaxation after each shift")
     g.add_argument("--exchange-steps", type=int, default=2,
                    help="LBM steps per DEM-LBM exchange (the loads are held in between: 10 let grains in narrow wet gaps oscillate to blow-up)")
     g.add_argument("--relax-every", type=int, default=250, help="LBM steps between two convergence checks")
-    g.add_argument("--relax-max", type=int, default=2000, help="most LBM steps of one relaxation")
+    g.add_argument("--relax-max", type=int, default=3000, help="most LBM steps of one relaxation")
     g.add_argument("--motion-tol", type=float, default=2e-4, help="interface speed at convergence (lu/step)")
     g.add_argument("--speed-tol", type=float, default=2e-2,
                    help="largest fluid speed at convergence (lu/step): a guard against violent flow; the spurious "
                         "currents of a wetted packing sit at 0.005-0.015")
+    g.add_argument("--suction-tol", type=float, default=10.0,
+                   help="change of the suction between two checks at convergence (Pa), plus --suction-rel-tol times "
+                        "the suction: the suction settles after the interfaces have nearly stopped")
+    g.add_argument("--suction-rel-tol", type=float, default=0.003, help="relative part of --suction-tol")
     g.add_argument("--unbalanced-tol", type=float, default=0.1, help="YADE unbalancedForce at convergence")
     g = p.add_argument_group("output")
     g.add_argument("--out", default="out/hysteresis", help="output folder")

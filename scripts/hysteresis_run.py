@@ -149,7 +149,25 @@ max_mass_drift = 10
 COLUMNS = ["point", "phase", "saturation", "saturation_domain", "suction_kpa", "p_cap_kpa", "p_cap_grain_kpa",
            "p_total_kpa", "p_cont_kpa", "porosity", "clusters", "bubbles", "largest_cluster_share", "unresolved_share",
            "dxi_lu", "relax_steps", "converged", "interface_speed_lu", "max_speed_lu", "unbalanced",
-           "water_change_rel", "lbm_steps", "dem_iterations", "wall_s"]
+           "water_change_rel", "lbm_steps", "dem_iterations", "wall_s", "suction_drift_kpa", "suction_lag_kpa",
+           "pressure_spread_kpa"]
+
+
+def remaining_change(values):
+    """What a relaxing quantity still has to go, from its last three looks (Aitken): a change
+    d2 after d1 that shrinks by q = d2 / d1 each look leaves d2 q / (1 - q). NaN when the
+    last changes do not shrink steadily in one direction (noise, or too few looks)."""
+    if len(values) < 3 or not all(math.isfinite(v) for v in values[-3:]):
+        return math.nan
+    d1, d2 = values[-2] - values[-3], values[-1] - values[-2]
+    if d1 == 0 or not 0 < d2 / d1 < 0.95:
+        return math.nan
+    q = d2 / d1
+    return d2 * q / (1 - q)
+
+
+TRACE_COLUMNS = ["point", "phase", "lbm_step", "relax_steps", "saturation", "suction_kpa", "pressure_spread_kpa",
+                 "interface_speed_lu", "max_speed_lu", "unbalanced"]
 
 
 class Run:
@@ -215,6 +233,13 @@ class Run:
         self.frames = csv.writer(self.frames_file)
         if new:
             self.frames.writerow(["phase", "saturation", "lbm_step", "file"])
+        # Every convergence check of every relaxation: how each state was reached.
+        trace = os.path.join(a.out, "relax.csv")
+        new = state is None or not os.path.exists(trace)
+        self.trace_file = open(trace, "w" if new else "a", newline="")
+        self.trace = csv.writer(self.trace_file)
+        if new:
+            self.trace.writerow(TRACE_COLUMNS)
         self.started = time.time() - self.wall0
 
     def exchanges(self, k):
@@ -238,6 +263,7 @@ class Run:
         # Before the first exchange: step 0, or the checkpoint's step for a resumed run.
         start = self.coupling.last["lbm_steps_total"] if self.coupling.last else (self.resumed_at or 0)
         k = max(1, a.relax_every // a.exchange_steps)
+        seen = []  # the suction at every look of this relaxation
         while True:
             an, info = self.look(k)
             steps = info["lbm_steps_total"] - start
@@ -246,10 +272,20 @@ class Run:
             speed_u = info["max_mach"] / math.sqrt(3.0)
             unb = utils.unbalancedForce()
             pending = info["shift_pending"]
+            self.trace.writerow([self.points, self.phase, info["lbm_steps_total"], steps, self.saturation(info),
+                                 an["suction"] / 1000.0, an["pressure_spread"] / 1000.0, speed_i, speed_u, unb])
+            self.trace_file.flush()
+            # The suction settles more slowly than the interfaces stop: water still creeps
+            # through the throats after the menisci look still (docs/hysteresis.md).
+            suction = an["suction"]
+            drift = abs(suction - seen[-1]) if seen and math.isfinite(suction) else math.inf
+            seen.append(suction)
+            suction_ok = drift <= a.suction_tol + a.suction_rel_tol * abs(suction)
             converged = (pending == 0 and speed_i <= a.motion_tol and speed_u <= a.speed_tol
-                         and unb <= a.unbalanced_tol)
+                         and unb <= a.unbalanced_tol and suction_ok)
             if converged or steps >= a.relax_max:
                 return {"steps": steps, "converged": converged, "speed_i": speed_i, "speed_u": speed_u, "unb": unb,
+                        "drift": drift, "lag": remaining_change(seen),
                         "analysis": an, "info": info}
 
     def record(self, dxi, r):
@@ -263,7 +299,7 @@ class Run:
                kpa(st["p_cap_grain"]), kpa(-st["p"]), kpa(-st["p_cont"]), self.s.porosity(), an["clusters"], an["bubbles"],
                an["largest_cluster_share"], an["unresolved_share"], dxi, r["steps"], int(r["converged"]),
                r["speed_i"], r["speed_u"], r["unb"], info["water_change_rel"], info["lbm_steps_total"], self.O.iter,
-               time.time() - self.started]
+               time.time() - self.started, kpa(r["drift"]), kpa(r["lag"]), kpa(an["pressure_spread"])]
         self.rows.append(row)
         self.csv.writerow(row)
         self.csv_file.flush()
@@ -348,3 +384,4 @@ class Run:
         self.coupling.close()
         self.csv_file.close()
         self.frames_file.close()
+        self.trace_file.close()

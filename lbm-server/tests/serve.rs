@@ -378,6 +378,8 @@ fn served_evaporation_and_water_analysis() {
     assert!(h.interface_motion_m.is_nan(), "no previous analysis");
     let (area, water) = (h.interface_area_m2, h.water_volume_m3);
     assert!(area > 0.0 && h.saturation > 0.0 && h.suction_pa.is_finite(), "{h:?}");
+    // the bridge's bulk pressures have a spread (NaN would mean no resolved cluster)
+    assert!(h.pressure_spread_pa >= 0.0, "pressure spread {}", h.pressure_spread_pa);
     // Evaporate 0.5 lu: 5 sub-shifts at steps 200, 210, ..., 240; ask for 25 steps first.
     let ev = StepHeader { command: Command::Evaporate as u32, command_amount: 0.5, ..head(2, 200.0, 25.0) };
     let (h, _) = request_with(&mut c, ev, &g);

@@ -2,13 +2,14 @@
 //! this build's lbm-server), and its checkpoint/restart.
 //!
 //! - The default run (the README's main job): Sr falls at every drying step and rises at
-//!   every wetting step; drying and wetting suctions differ (hysteresis) by more than 0.1 kPa
-//!   on average over the funicular range both branches cover within Sr [0.3, 0.8] (linear
-//!   interpolation of each branch); p_cap peaks higher on drying than on wetting (paper
-//!   Fig. 4); the two forms of p_cap (eq. 11 and the grain-force form) agree to 0.05 kPa +
-//!   5 % at every point; the plots and VTK frames are there. The sign of the suction gap is
-//!   printed: in this small sample wetting lies above drying, the opposite of the paper's
-//!   Fig. 3 (docs/hysteresis.md).
+//!   every wetting step; every relaxation after the start converges; the suction rises as
+//!   Sr falls on each branch; over the funicular range both branches cover within Sr
+//!   [0.3, 0.8] they have the same topology (one cluster, no bubble) and their suctions
+//!   agree to 0.1 kPa on average (linear interpolation of each branch): this small sample
+//!   shows no suction hysteresis, unlike the paper's Fig. 3 (docs/hysteresis.md says why);
+//!   p_cap peaks higher on drying than on wetting (paper Fig. 4); the two forms of p_cap
+//!   (eq. 11 and the grain-force form) agree to 0.05 kPa + 5 % at every point; the plots,
+//!   VTK frames and relax.csv are there.
 //! - A run stopped after two path points and resumed from its checkpoint writes the same
 //!   third point as the run that went through: the same steps, iterations, clusters and
 //!   bubbles, Sr within 1e-4 relative, suction and p_cap within 1 % + 0.005 kPa. The fluid
@@ -77,7 +78,7 @@ fn interp(pts: &[(f64, f64)], x: f64) -> Option<f64> {
 }
 
 #[test]
-fn default_run_shows_the_papers_hysteresis() {
+fn default_run_dries_and_wets_along_one_retention_curve() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().to_str().expect("utf-8 path");
     let t = Instant::now();
@@ -117,10 +118,16 @@ fn default_run_shows_the_papers_hysteresis() {
     let lo = 0.3f64.max(min(&pd)).max(min(&pw));
     let hi = 0.8f64.min(max(&pd)).min(max(&pw));
     assert!(hi - lo >= 0.2, "the branches share only Sr {lo:.2}..{hi:.2} of the funicular range");
-    // The branches do not coincide (hysteresis): the mean gap over the shared funicular
-    // range exceeds 0.1 kPa (runs are deterministic: same sample, same numbers). Its sign is
-    // printed, not asserted: the default sample shows wetting above drying, the opposite of
-    // the paper's Fig. 3 (docs/hysteresis.md discusses it).
+    // Both branches have one water cluster and no air bubble over the shared range: the
+    // same topology. The paper attributes its hysteresis at one contact angle to the
+    // topology (more bubbles on drying); with the same topology on both branches, and every
+    // pore of a 30-grain sample open to the air margin, the two branches follow one curve,
+    // to within what the relaxation leaves (docs/hysteresis.md). Before the suction
+    // criterion, the relaxation lag put the wetting branch 0.2-0.3 kPa above the drying
+    // branch; this fails if it comes back.
+    for r in rs.iter().filter(|r| (lo..=hi).contains(&num(r, "saturation"))) {
+        assert_eq!((num(r, "clusters"), num(r, "bubbles")), (1.0, 0.0), "point {}: topology", r["point"]);
+    }
     let mut gap = 0.0;
     for k in 0..=20 {
         let sr = lo + (hi - lo) * k as f64 / 20.0;
@@ -129,13 +136,26 @@ fn default_run_shows_the_papers_hysteresis() {
         gap += (d - w) / 21.0;
     }
     println!("mean suction gap drying - wetting over Sr {lo:.2}..{hi:.2}: {gap:+.3} kPa");
-    assert!(gap.abs() > 0.1, "the drying and wetting suctions coincide (mean gap {gap:.3} kPa): no hysteresis");
+    assert!(gap.abs() < 0.1, "the branches are {gap:+.3} kPa apart on average, with the same topology");
+    // Each branch is a retention curve: the suction rises as the sample dries.
+    for (name, b) in [("drying", &pd), ("wetting", &pw)] {
+        let mut p = b.clone();
+        p.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for w in p.windows(2) {
+            assert!(w[1].1 < w[0].1, "{name}: suction {} kPa at Sr {} but {} kPa at Sr {}", w[0].1, w[0].0, w[1].1, w[1].0);
+        }
+    }
+    // The relaxations after the start converged (suction, interfaces, flow, grains), within
+    // --relax-max.
+    for r in rs.iter().skip(1) {
+        assert_eq!(r["converged"], "1", "point {} did not converge in {} steps", r["point"], r["relax_steps"]);
+    }
     // The peak of p_cap is higher on drying than on wetting (paper: 3.05 and 2.37 kPa).
     let peak = |b: &[&std::collections::HashMap<String, String>]| b.iter().map(|r| num(r, "p_cap_kpa")).fold(f64::MIN, f64::max);
     let (pd_max, pw_max) = (peak(&dry), peak(&wet));
     println!("p_cap peak: drying {pd_max:.3} kPa, wetting {pw_max:.3} kPa");
     assert!(pd_max > pw_max, "p_cap peaks at {pd_max} kPa on drying, {pw_max} kPa on wetting");
-    for f in ["fig3_suction.png", "fig4_pcap.png", "fig5_topology.png", "frames.csv"] {
+    for f in ["fig3_suction.png", "fig4_pcap.png", "fig5_topology.png", "frames.csv", "relax.csv"] {
         let m = std::fs::metadata(dir.path().join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         assert!(m.len() > 100, "{f} is nearly empty");
     }

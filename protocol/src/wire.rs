@@ -13,7 +13,7 @@ use iceoryx2::prelude::ZeroCopySend;
 /// One grain as the DEM sees it at the start of the exchange interval.
 #[repr(C)]
 #[derive(ZeroCopySend, Clone, Copy, Debug, Default, PartialEq)]
-#[type_name("lbmdem.GrainState.v2")]
+#[type_name("lbmdem.GrainState.v3")]
 pub struct GrainState {
     /// The DEM's body id; must match the handshake's id at this index.
     pub id: u64,
@@ -30,7 +30,7 @@ pub struct GrainState {
 /// The fluid's load on one grain at the end of the exchange interval.
 #[repr(C)]
 #[derive(ZeroCopySend, Clone, Copy, Debug, Default, PartialEq)]
-#[type_name("lbmdem.GrainLoad.v2")]
+#[type_name("lbmdem.GrainLoad.v3")]
 pub struct GrainLoad {
     pub id: u64,
     /// Force (N): pressure, viscous stress and the contact-line pull (paper eq. 7).
@@ -92,7 +92,7 @@ pub const KNOWN_FLAGS: u32 = FLAG_DIAGNOSTICS | FLAG_FRAME | FLAG_ANALYSIS | FLA
 /// Header of a step request.
 #[repr(C)]
 #[derive(ZeroCopySend, Clone, Copy, Debug, Default, PartialEq)]
-#[type_name("lbmdem.StepHeader.v2")]
+#[type_name("lbmdem.StepHeader.v3")]
 pub struct StepHeader {
     /// The session key from the handshake reply (catches a crossed session).
     pub session_key: u64,
@@ -132,7 +132,7 @@ pub const MESSAGE_BYTES: usize = 512;
 /// Header of a step reply.
 #[repr(C)]
 #[derive(ZeroCopySend, Clone, Copy, Debug, PartialEq)]
-#[type_name("lbmdem.ReplyHeader.v2")]
+#[type_name("lbmdem.ReplyHeader.v3")]
 pub struct ReplyHeader {
     pub session_key: u64,
     /// The request's sequence number.
@@ -191,6 +191,9 @@ pub struct ReplyHeader {
     pub motion_interval_s: f64,
     /// Kinetic energy of the fluid (J) at the analysis.
     pub kinetic_energy_j: f64,
+    /// Root mean square deviation of the bulk water pressures from their cluster's mean
+    /// (Pa; NaN without a resolved cluster): zero at capillary equilibrium.
+    pub pressure_spread_pa: f64,
     /// UTF-8 message, zero-padded: the error for `Status::Error`, else empty.
     pub message: [u8; MESSAGE_BYTES],
 }
@@ -224,6 +227,7 @@ impl Default for ReplyHeader {
             interface_motion_m: f64::NAN,
             motion_interval_s: 0.0,
             kinetic_energy_j: 0.0,
+            pressure_spread_pa: f64::NAN,
             message: [0; MESSAGE_BYTES],
         }
     }
@@ -263,7 +267,7 @@ mod tests {
         assert_eq!(std::mem::size_of::<GrainState>(), 88);
         assert_eq!(std::mem::size_of::<GrainLoad>(), 64);
         assert_eq!(std::mem::size_of::<StepHeader>(), 64);
-        assert_eq!(std::mem::size_of::<ReplyHeader>(), 200 + MESSAGE_BYTES);
+        assert_eq!(std::mem::size_of::<ReplyHeader>(), 208 + MESSAGE_BYTES);
         for a in [
             std::mem::align_of::<GrainState>(),
             std::mem::align_of::<GrainLoad>(),

@@ -428,6 +428,7 @@ impl Bridge {
             a.set_item("interface_motion", h.interface_motion_m)?;
             a.set_item("motion_interval", h.motion_interval_s)?;
             a.set_item("kinetic_energy", h.kinetic_energy_j)?;
+            a.set_item("pressure_spread", h.pressure_spread_pa)?;
             info.set_item("analysis", a)?;
         }
         Ok((f, t, info))

@@ -14,6 +14,11 @@
 //! Clusters are the face-connected (6-neighbour) components of the fluid nodes with
 //! phi > 1/2, periodic where the domain is; air components the same for phi <= 1/2. All in
 //! lattice units (volumes in nodes weighted by phi, pressures in lattice units).
+//!
+//! A static liquid has one pressure per cluster (no gravity here), so the spread of the bulk
+//! pressures about their cluster's mean, `pressure_spread`, says how far a state is from
+//! capillary equilibrium: the interfaces may have stopped moving while the water still
+//! creeps through narrow throats from high to low pressure (process::relax).
 
 use super::clusters::{components, Components, Connectivity};
 use crate::grid::FLUID;
@@ -36,6 +41,8 @@ pub struct Cluster {
     pub volume: f64,
     /// Mean pressure over its bulk nodes (None without any).
     pub pressure: Option<f64>,
+    /// Root mean square deviation of its bulk pressures from that mean (None without any).
+    pub pressure_rms: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -56,6 +63,9 @@ pub struct WaterState {
     pub suction: Option<f64>,
     /// Water in clusters without bulk nodes, left out of the suction.
     pub unresolved_volume: f64,
+    /// Root mean square deviation of the bulk water pressures from their cluster's mean,
+    /// over the clusters that enter the suction (None without any): zero at equilibrium.
+    pub pressure_spread: Option<f64>,
 }
 
 impl WaterState {
@@ -89,6 +99,7 @@ pub fn water_state(f: &Fields, periodic: [bool; 3]) -> WaterState {
 
     let mut volume = vec![0.0; water.count()];
     let mut p_sum = vec![0.0; water.count()];
+    let mut p2_sum = vec![0.0; water.count()];
     let mut p_n = vec![0usize; water.count()];
     let (mut water_volume, mut pores, mut pa_sum, mut pa_n) = (0.0, 0.0, 0.0, 0usize);
     for k in (0..n).filter(|&k| fluid(k)) {
@@ -104,6 +115,7 @@ pub fn water_state(f: &Fields, periodic: [bool; 3]) -> WaterState {
             volume[l - 1] += phi;
             if phi > 1.0 - BULK {
                 p_sum[l - 1] += f.pressure[k];
+                p2_sum[l - 1] += f.pressure[k] * f.pressure[k];
                 p_n[l - 1] += 1;
             }
         }
@@ -114,17 +126,30 @@ pub fn water_state(f: &Fields, periodic: [bool; 3]) -> WaterState {
     let in_clusters: f64 = volume.iter().sum();
     let scale = if in_clusters > 0.0 { water_volume / in_clusters } else { 0.0 };
     let clusters: Vec<Cluster> = (0..water.count())
-        .map(|i| Cluster { nodes: water.sizes[i], volume: volume[i] * scale, pressure: (p_n[i] > 0).then(|| p_sum[i] / p_n[i] as f64) })
+        .map(|i| {
+            let n = p_n[i] as f64;
+            let mean = p_sum[i] / n;
+            Cluster {
+                nodes: water.sizes[i],
+                volume: volume[i] * scale,
+                pressure: (p_n[i] > 0).then_some(mean),
+                // E[p^2] - E[p]^2, clamped against round-off.
+                pressure_rms: (p_n[i] > 0).then(|| (p2_sum[i] / n - mean * mean).max(0.0).sqrt()),
+            }
+        })
         .collect();
     let air_pressure = (pa_n > 0).then(|| pa_sum / pa_n as f64);
     let (mut weighted, mut resolved, mut unresolved) = (0.0, 0.0, 0.0);
-    for c in &clusters {
+    let (mut sq, mut bulk) = (0.0, 0.0);
+    for (c, &n) in clusters.iter().zip(&p_n) {
         // Pockets below MIN_COMPONENT_NODES carry no meniscus of their own (a sealed node's
         // pressure is whatever it was sealed with): they go with the unresolved water.
         match (c.pressure.filter(|_| c.nodes >= MIN_COMPONENT_NODES), air_pressure) {
             (Some(pw), Some(pa)) => {
                 weighted += (pa - pw) * c.volume;
                 resolved += c.volume;
+                sq += c.pressure_rms.unwrap_or(0.0).powi(2) * n as f64;
+                bulk += n as f64;
             }
             _ => unresolved += c.volume,
         }
@@ -138,6 +163,7 @@ pub fn water_state(f: &Fields, periodic: [bool; 3]) -> WaterState {
         air_pressure,
         suction: (resolved > 0.0).then(|| weighted / resolved),
         unresolved_volume: unresolved,
+        pressure_spread: (bulk > 0.0).then(|| (sq / bulk).sqrt()),
     }
 }
 
@@ -184,6 +210,34 @@ mod tests {
         assert_eq!(w.air_sizes, vec![767 - 91]);
         assert_eq!(w.unresolved_volume, 0.0);
         assert_eq!((w.cluster_count(), w.bubbles()), (2, 0));
+        // uniform pressure in each cluster: at equilibrium
+        assert!(w.pressure_spread.expect("spread") < 1e-12, "{:?}", w.pressure_spread);
+    }
+
+    /// The spread is the RMS deviation from each cluster's own mean: a pressure gradient
+    /// across cluster 1 (x = 1..4: p = -0.02 + g (x - 2.5)) gives g sqrt(5/4) there, and the
+    /// uniform cluster 2 dilutes it by its share of the bulk nodes (64 of 91).
+    #[test]
+    fn pressure_spread_measures_the_distance_from_equilibrium() {
+        let mut f = two_clusters();
+        let dims = f.dims;
+        let g = 0.004;
+        for k in 0..dims.count() {
+            let [x, y, z] = dims.coords(k);
+            if (1..5).contains(&x) && (2..6).contains(&y) && (2..6).contains(&z) {
+                f.pressure[k] = -0.02 + g * (x as f64 - 2.5);
+            }
+        }
+        let w = water_state(&f, [true; 3]);
+        // x - 2.5 in {-1.5, -0.5, 0.5, 1.5}: mean square 5/4
+        let rms1 = g * 1.25f64.sqrt();
+        assert!((w.clusters[0].pressure_rms.expect("rms") - rms1).abs() < 1e-12);
+        assert!((w.clusters[0].pressure.expect("mean") + 0.02).abs() < 1e-12);
+        let want = (rms1 * rms1 * 64.0 / 91.0).sqrt();
+        assert!((w.pressure_spread.expect("spread") - want).abs() < 1e-12, "{:?} vs {want}", w.pressure_spread);
+        // the mean, hence the suction, is that of the uniform field
+        let s = (0.03 * 64.0 + 0.005 * 27.0) / 91.0;
+        assert!((w.suction.expect("suction") - s).abs() < 1e-12);
     }
 
     /// Pockets below MIN_COMPONENT_NODES are left out of the counts, not out of the water.
@@ -232,6 +286,7 @@ mod tests {
         assert_eq!(w.clusters.len(), 1);
         assert_eq!(w.clusters[0].pressure, None);
         assert_eq!(w.suction, None);
+        assert_eq!(w.pressure_spread, None);
         assert!((w.unresolved_volume - 0.8).abs() < 1e-15);
     }
 }

@@ -509,6 +509,7 @@ impl Session {
             r.interface_motion_m = a.motion.map_or(f64::NAN, |m| u.length_m(m));
             r.motion_interval_s = u.time_s(a.interval as f64);
             r.kinetic_energy_j = u.to_si(Quantity::Energy, a.kinetic_energy);
+            r.pressure_spread_pa = w.pressure_spread.map_or(f64::NAN, |p| u.pressure_pa(p));
         }
         r
     }

@@ -176,7 +176,9 @@ class Coupling:
         keep it to a low cadence). Afterwards ``analysis`` holds saturation, suction (Pa,
         paper eq. 10), clusters, bubbles, largest_cluster_share, unresolved_share,
         interface_area (m^2), interface_motion (m since the previous analysis, NaN at the
-        first), motion_interval (s), kinetic_energy (J) and step. The same exchange computes
+        first), motion_interval (s), kinetic_energy (J), pressure_spread (Pa: RMS deviation of
+        the bulk water pressures from their cluster's mean, zero at capillary equilibrium)
+        and step. The same exchange computes
         fresh diagnostics (``last['max_mach']``)."""
         self._flags |= FLAG_ANALYSIS | FLAG_DIAGNOSTICS
 
