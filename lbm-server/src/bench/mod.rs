@@ -6,6 +6,7 @@
 //! divided by the bytes each node moves per step.
 
 pub mod bridge;
+pub mod water;
 
 use crate::gpu::{shared_context, GpuSolver};
 use crate::grid::{profile, Dims, Setup};

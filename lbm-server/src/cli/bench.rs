@@ -22,6 +22,11 @@ pub struct Args {
     /// against the exact Young-Laplace bridge, wall time and MLUPS per resolution.
     #[arg(long, value_delimiter = ',')]
     pub bridge: Vec<f64>,
+    /// Instead of throughput: the cost of one interface sub-shift and one water analysis
+    /// (read-back, clusters, suction, area) against one LBM step, on the static drop at the
+    /// --sizes grids (the drying-wetting run's extra work).
+    #[arg(long)]
+    pub water: bool,
 }
 
 fn parse_kind(s: &str) -> anyhow::Result<LatticeKind> {
@@ -49,6 +54,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return Ok(());
     }
     let ctx = lbm_server::gpu::shared_context()?;
+    if args.water {
+        let sizes = if args.sizes.is_empty() { vec![32, 48, 64] } else { args.sizes.clone() };
+        anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
+        let rows = lbm_server::bench::water::water_cost(&sizes, args.steps)?;
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&rows)?);
+        } else {
+            println!("adapter: {}", ctx.report);
+            print!("{}", lbm_server::bench::water::format_table(&rows));
+        }
+        return Ok(());
+    }
     let sizes = if !args.sizes.is_empty() {
         args.sizes.clone()
     } else if ctx.report.device_type == "Cpu" {
