@@ -233,9 +233,20 @@ class Run:
         self.frames = csv.writer(self.frames_file)
         if new:
             self.frames.writerow(["phase", "saturation", "lbm_step", "file"])
-        # Every convergence check of every relaxation: how each state was reached.
+        # Every convergence check of every relaxation: how each state was reached. A resumed
+        # run redoes the checks after its checkpoint; the interrupted run's rows past it go
+        # aside, as for hysteresis.csv.
         trace = os.path.join(a.out, "relax.csv")
         new = state is None or not os.path.exists(trace)
+        if not new:
+            with open(trace, newline="") as f:
+                old = list(csv.reader(f))
+            keep = [r for r in old[1:] if int(r[2]) <= self.resumed_at]
+            if len(keep) < len(old) - 1:
+                aside = os.path.join(a.out, f"relax.interrupted-{time.strftime('%Y%m%d-%H%M%S')}.csv")
+                os.replace(trace, aside)
+                with open(trace, "w", newline="") as f:
+                    csv.writer(f).writerows([old[0]] + keep)
         self.trace_file = open(trace, "w" if new else "a", newline="")
         self.trace = csv.writer(self.trace_file)
         if new:
