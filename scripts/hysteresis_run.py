@@ -153,6 +153,10 @@ COLUMNS = ["point", "phase", "saturation", "saturation_domain", "suction_kpa", "
            "pressure_spread_kpa"]
 
 
+TRACE_COLUMNS = ["point", "phase", "lbm_step", "relax_steps", "saturation", "suction_kpa", "pressure_spread_kpa",
+                 "interface_speed_lu", "max_speed_lu", "unbalanced"]
+
+
 def remaining_change(values):
     """What a relaxing quantity still has to go, from its last three looks (Aitken): a change
     d2 after d1 that shrinks by q = d2 / d1 each look leaves d2 q / (1 - q). NaN when the
@@ -166,8 +170,11 @@ def remaining_change(values):
     return d2 * q / (1 - q)
 
 
-TRACE_COLUMNS = ["point", "phase", "lbm_step", "relax_steps", "saturation", "suction_kpa", "pressure_spread_kpa",
-                 "interface_speed_lu", "max_speed_lu", "unbalanced"]
+def set_aside(path):
+    """Keep a file that a resumed run rewrites as NAME.interrupted-<time>.csv: what the
+    interrupted run wrote after its checkpoint is not lost."""
+    root, ext = os.path.splitext(path)
+    os.replace(path, f"{root}.interrupted-{time.strftime('%Y%m%d-%H%M%S')}{ext}")
 
 
 class Run:
@@ -220,8 +227,7 @@ class Run:
             f"{self.m} DEM steps per exchange of {a.exchange_steps} LBM steps")
         self.csv_path = os.path.join(a.out, "hysteresis.csv")
         if state is not None and os.path.exists(self.csv_path):
-            # Rows the interrupted run wrote after its checkpoint are kept aside, not lost.
-            os.replace(self.csv_path, os.path.join(a.out, f"hysteresis.interrupted-{time.strftime('%Y%m%d-%H%M%S')}.csv"))
+            set_aside(self.csv_path)  # its rows past the checkpoint are the interrupted run's
         self.csv_file = open(self.csv_path, "w", newline="")
         self.csv = csv.writer(self.csv_file)
         self.csv.writerow(COLUMNS)
@@ -234,23 +240,19 @@ class Run:
         if new:
             self.frames.writerow(["phase", "saturation", "lbm_step", "file"])
         # Every convergence check of every relaxation: how each state was reached. A resumed
-        # run redoes the checks after its checkpoint; the interrupted run's rows past it go
-        # aside, as for hysteresis.csv.
+        # run keeps the checks up to its checkpoint and redoes the rest.
         trace = os.path.join(a.out, "relax.csv")
-        new = state is None or not os.path.exists(trace)
-        if not new:
+        kept = []
+        if state is not None and os.path.exists(trace):
             with open(trace, newline="") as f:
-                old = list(csv.reader(f))
-            keep = [r for r in old[1:] if int(r[2]) <= self.resumed_at]
-            if len(keep) < len(old) - 1:
-                aside = os.path.join(a.out, f"relax.interrupted-{time.strftime('%Y%m%d-%H%M%S')}.csv")
-                os.replace(trace, aside)
-                with open(trace, "w", newline="") as f:
-                    csv.writer(f).writerows([old[0]] + keep)
-        self.trace_file = open(trace, "w" if new else "a", newline="")
+                old = list(csv.reader(f))[1:]
+            kept = [r for r in old if int(r[2]) <= self.resumed_at]
+            if len(kept) < len(old):
+                set_aside(trace)
+        self.trace_file = open(trace, "w", newline="")
         self.trace = csv.writer(self.trace_file)
-        if new:
-            self.trace.writerow(TRACE_COLUMNS)
+        self.trace.writerow(TRACE_COLUMNS)
+        self.trace.writerows(kept)
         self.started = time.time() - self.wall0
 
     def exchanges(self, k):
