@@ -209,6 +209,7 @@ fn bad_options_are_refused_before_any_work() {
         (&["--sr-min", "0.9", "--sr-max", "0.5"][..], "--sr-min"),
         (&["--d-min", "-1"][..], "--d-min"),
         (&["--dxi", "50"][..], "--dxi"),
+        (&["--suction-tol", "-1"][..], "--suction-tol"),
         (&["--resume", "/nonexistent/run"][..], "--resume"),
     ] {
         let t = Instant::now();
