@@ -124,10 +124,13 @@ def options(argv):
         for k in ("checkpoint.json", "checkpoint.yade.gz", "checkpoint.lbm"):
             if not os.path.exists(os.path.join(a.resume, k)):
                 p.error(f"--resume {a.resume}: {k} is missing: no checkpoint to resume from")
-        stop, every = a.stop_after, a.checkpoint_every
+        stop, every, here = a.stop_after, a.checkpoint_every, a.resume
         for k, v in saved.items():
             setattr(a, k, v)
-        a.resume, a.stop_after, a.checkpoint_every = saved["out"], stop, every
+        # The run goes on in DIR, where its checkpoint is, even if DIR was moved or copied
+        # since it was written (options.json still names the first run's folder).
+        a.out = a.resume = here
+        a.stop_after, a.checkpoint_every = stop, every
         return a
     if a.paper:
         for k, v in PAPER.items():

@@ -181,10 +181,16 @@ fn a_resumed_run_continues_as_the_uninterrupted_one() {
     let (ok, log) = hysteresis(&[&["--out", b, "--stop-after", "2"][..], &SMALL[..]].concat(), limit);
     assert!(ok, "stopped run failed:\n{log}");
     assert_eq!(rows(&stopped.path().join("hysteresis.csv")).len(), 2, "the stopped run should have 2 points:\n{log}");
-    let (ok, log) = hysteresis(&["--resume", b], limit);
+    // The stopped run's folder is moved before the resume: the run goes on where its
+    // checkpoint now is, not in the folder its options.json names.
+    let moved_root = tempfile::tempdir().expect("tempdir");
+    let moved = moved_root.path().join("moved");
+    std::fs::rename(stopped.path(), &moved).expect("moving the stopped run");
+    let (ok, log) = hysteresis(&["--resume", moved.to_str().expect("utf-8")], limit);
     assert!(ok, "resumed run failed:\n{log}");
     assert!(log.contains("resuming"), "{log}");
-    let (ra, rb) = (rows(&through.path().join("hysteresis.csv")), rows(&stopped.path().join("hysteresis.csv")));
+    assert!(!stopped.path().exists(), "the resumed run wrote into the stopped run's old folder");
+    let (ra, rb) = (rows(&through.path().join("hysteresis.csv")), rows(&moved.join("hysteresis.csv")));
     assert_eq!(ra.len(), 3);
     assert_eq!(rb.len(), 3, "the resumed run should end with 3 points");
     for k in ["clusters", "bubbles", "lbm_steps", "dem_iterations", "relax_steps"] {

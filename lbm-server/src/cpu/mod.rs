@@ -261,6 +261,22 @@ impl CpuSolver {
                     w += self.lg.w[i];
                 }
             }
+            if w == 0.0 {
+                // A pocket this repaint opened whose stencil neighbours are all new too:
+                // average over the old fluid of the 5^3 box instead. Left at phi = 0 and
+                // p = 0 beside wetted solids, such nodes reached 1e13 lu/step in one step
+                // (docs/validation.md section 6.6).
+                for (dz, dy, dx) in box_offsets() {
+                    let m = self.dims.neighbour(n, [dx, dy, dz]);
+                    if self.map.flags[m] == FLUID && !fresh.contains(&(m as u32)) {
+                        let ph: f64 = self.h[m * qh..(m + 1) * qh].iter().sum();
+                        let ps: f64 = self.g[m * qg..(m + 1) * qg].iter().sum();
+                        phi += ph;
+                        p += ps * self.p.density(ph);
+                        w += 1.0;
+                    }
+                }
+            }
             let (phi, p) = if w > 0.0 { (phi / w, p / w) } else { (0.0, 0.0) };
             let pstar = p / self.p.density(phi);
             let sp = &self.map.grains[grain as usize];
@@ -642,4 +658,10 @@ impl Solver for CpuSolver {
         self.water_shifted += added;
         Ok(added)
     }
+}
+
+/// Offsets of the 5^3 box around a node, without the node itself: the wider search of a
+/// refill whose stencil neighbours are all new (`apply_remap`).
+fn box_offsets() -> impl Iterator<Item = (i32, i32, i32)> {
+    (-2..=2).flat_map(|z| (-2..=2).flat_map(move |y| (-2..=2).map(move |x| (z, y, x)))).filter(|&o| o != (0, 0, 0))
 }

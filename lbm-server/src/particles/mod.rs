@@ -4,7 +4,7 @@
 //! on every axis, so a grain near a face has its periodic image painted on the other side
 //! (on an axis closed by walls, grains must keep clear of the wall layers: scenes check it).
 
-use crate::grid::{Dims, Setup};
+use crate::grid::{Dims, Setup, FLUID};
 
 pub mod loads;
 pub mod solid_map;
@@ -77,6 +77,54 @@ pub fn paint(setup: &mut Setup, spheres: &[Sphere]) {
         }
     }
     setup.grains = spheres.to_vec();
+    let stencil = crate::lattice::Lattice::new(setup.params.lattice_g).e;
+    let (flags, owner) = (&setup.flags, &setup.owner);
+    let sealed: Vec<(usize, u32)> = (0..dims.count())
+        .filter(|&k| flags[k] == FLUID)
+        .filter_map(|k| sealing_owner(dims, &stencil, owner, spheres, k, |m| flags[m] != FLUID).map(|o| (k, o)))
+        .collect();
+    for (k, o) in sealed {
+        setup.flags[k] = spheres[o as usize - 1].material + 1;
+        setup.owner[k] = o;
+    }
+}
+
+/// Whether node `n`, outside every grain, is a sealed pocket: no neighbour in the
+/// hydrodynamic stencil is fluid (`solid(m)` says which are solid, grains and walls alike)
+/// and at least one is a grain's. Such a node, typically at the contact of two grains, has
+/// no link to any fluid: a fluid there has no dynamics of its own, and a moving grain that
+/// uncovered one refilled it with nothing to average (phi 0 beside wetted solids), which
+/// blew up to 1e18 m/s within two steps (docs/validation.md). It is painted solid,
+/// owned by the grain whose surface is nearest among its neighbours' owners (ties: lower
+/// index). Returns that owner (grain index + 1), or None if `n` is not sealed.
+pub fn sealing_owner(
+    dims: Dims,
+    stencil: &[[i32; 3]],
+    owner: &[u32],
+    grains: &[Sphere],
+    n: usize,
+    solid: impl Fn(usize) -> bool,
+) -> Option<u32> {
+    let c = dims.coords(n);
+    let x = [c[0] as f64, c[1] as f64, c[2] as f64];
+    let mut best: Option<(f64, u32)> = None;
+    for &e in stencil.iter().filter(|e| **e != [0, 0, 0]) {
+        let m = dims.neighbour(n, e);
+        if !solid(m) {
+            return None;
+        }
+        let o = owner[m];
+        if o == 0 {
+            continue;
+        }
+        let g = &grains[o as usize - 1];
+        let d = min_image(dims, x, g.centre);
+        let gap = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() - g.radius;
+        if best.is_none_or(|(b, bo)| gap < b || (gap == b && o < bo)) {
+            best = Some((gap, o));
+        }
+    }
+    best.map(|(_, o)| o)
 }
 
 /// Least distance (lu) of the wetting probe outside the grain surface.

@@ -8,7 +8,7 @@
 //! integration visit) are kept per grain, so the GPU rewrites only the segments of grains
 //! that changed.
 
-use super::{min_image, Sphere};
+use super::{min_image, sealing_owner, Sphere};
 use crate::grid::{Dims, Flag, Setup, FLUID};
 use crate::lattice::Lattice;
 
@@ -125,6 +125,79 @@ impl SolidMap {
         d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < g.radius * g.radius
     }
 
+    /// Whether node `n` is solid without the sealing rule: a wall or mask, or inside the
+    /// grain that owns it (as painted).
+    fn painted_solid(&self, n: usize) -> bool {
+        self.flags[n] != FLUID && (self.owner[n] == 0 || self.inside_painted(self.owner[n] as usize - 1, n))
+    }
+
+    fn inside_painted(&self, g: usize, n: usize) -> bool {
+        self.inside(&Sphere { centre: self.painted[g], ..self.grains[g] }, n)
+    }
+
+    /// Bring the sealed pockets up to date after a repaint, as a fresh paint would have them
+    /// (particles::paint): a fluid node that is now sealed is covered (or, if this update
+    /// had just uncovered it, stays solid), and a sealed node that now has a fluid
+    /// neighbour is uncovered. A sealed node's owner may differ from a fresh paint's (the
+    /// nearest grain changes as grains move); it has no fluid neighbour, so no link and no
+    /// wetting rule use it.
+    fn seal(&mut self, remap: &mut Remap, touched: &mut [bool]) {
+        // Whether a node is sealed depends only on the node and its neighbours: only the
+        // nodes that changed between fluid and solid, and their neighbours, can change.
+        let mut candidates: Vec<usize> = Vec::new();
+        for n in remap.covered.iter().copied().chain(remap.uncovered.iter().map(|&(n, _)| n)) {
+            let n = n as usize;
+            candidates.push(n);
+            candidates.extend(self.stencil.iter().map(|&e| self.dims.neighbour(n, e)));
+        }
+        candidates.sort_unstable();
+        candidates.dedup();
+        let painted: Vec<Sphere> =
+            self.grains.iter().zip(&self.painted).map(|(g, &c)| Sphere { centre: c, ..*g }).collect();
+        let mut changes = Vec::new();
+        for n in candidates {
+            let was_solid = self.flags[n] != FLUID;
+            if was_solid && (self.owner[n] == 0 || self.inside_painted(self.owner[n] as usize - 1, n)) {
+                continue;
+            }
+            let o = sealing_owner(self.dims, &self.stencil, &self.owner, &painted, n, |m| self.painted_solid(m));
+            if o != if was_solid { Some(self.owner[n]) } else { None } {
+                changes.push((n, was_solid, o));
+            }
+        }
+        for (n, was_solid, o) in changes {
+            let before = self.owner[n];
+            if before > 0 {
+                touched[before as usize - 1] = true;
+            }
+            match o {
+                Some(o) => {
+                    touched[o as usize - 1] = true;
+                    self.owner[n] = o;
+                    self.flags[n] = self.grains[o as usize - 1].material + 1;
+                    let k = n as u32;
+                    if was_solid {
+                        remap.reowned.push(k);
+                    } else if let Some(i) = remap.uncovered.iter().position(|&(m, _)| m == k) {
+                        // Uncovered by this update and sealed: it never becomes fluid (its
+                        // owner before the update was the grain that left it).
+                        let (_, g) = remap.uncovered.remove(i);
+                        if o != g + 1 {
+                            remap.reowned.push(k);
+                        }
+                    } else {
+                        remap.covered.push(k);
+                    }
+                }
+                None => {
+                    self.owner[n] = 0;
+                    self.flags[n] = FLUID;
+                    remap.uncovered.push((n as u32, before - 1));
+                }
+            }
+        }
+    }
+
     /// Node indices of the box around centres `a` and `b` of radius r, grown by `pad` (each
     /// node once, wrapped periodically).
     fn region(&self, a: [f64; 3], b: [f64; 3], r: f64, pad: f64) -> Vec<usize> {
@@ -196,7 +269,7 @@ impl SolidMap {
             for n in self.region(self.painted[g], sp.centre, sp.radius, 1.0) {
                 let inside = self.inside(&sp, n);
                 if self.owner[n] == g as u32 + 1 && !inside {
-                    match near.iter().copied().find(|&h| h != g && self.inside(&self.grains[h], n)) {
+                    match near.iter().copied().find(|&h| h != g && self.inside_painted(h, n)) {
                         Some(h) => {
                             self.owner[n] = h as u32 + 1;
                             self.flags[n] = self.grains[h].material + 1;
@@ -212,6 +285,12 @@ impl SolidMap {
                     self.owner[n] = g as u32 + 1;
                     self.flags[n] = sp.material + 1;
                     remap.covered.push(n as u32);
+                } else if inside && self.owner[n] > 0 && self.owner[n] != g as u32 + 1 && !self.inside_painted(self.owner[n] as usize - 1, n) {
+                    // Another grain's sealed pocket (particles::sealing_owner), now inside g.
+                    touched[self.owner[n] as usize - 1] = true;
+                    self.owner[n] = g as u32 + 1;
+                    self.flags[n] = sp.material + 1;
+                    remap.reowned.push(n as u32);
                 }
             }
             self.painted[g] = sp.centre;
@@ -223,8 +302,16 @@ impl SolidMap {
             }
         }
         // A node covered and then uncovered in the same update (two grains) stays fluid:
-        // count neither.
+        // count neither. One uncovered and then covered by a grain repainted later in the
+        // loop stays solid and only changes owner.
         remap.covered.retain(|&n| self.flags[n as usize] != FLUID);
+        let recovered: Vec<u32> = remap.uncovered.iter().map(|&(n, _)| n).filter(|&n| self.flags[n as usize] != FLUID).collect();
+        if !recovered.is_empty() {
+            remap.uncovered.retain(|&(n, _)| self.flags[n as usize] == FLUID);
+            remap.covered.retain(|n| !recovered.contains(n));
+            remap.reowned.extend(recovered);
+        }
+        self.seal(&mut remap, &mut touched);
         for h in 0..self.grains.len() {
             if touched[h] {
                 let sp = self.grains[h];
@@ -300,6 +387,60 @@ mod tests {
         }
         assert_eq!(map.boundary().len(), want.boundary().len());
         assert_eq!(map.walls, want.walls);
+    }
+
+    /// Solid nodes outside every grain: the sealed pockets of particles::sealing_owner.
+    fn sealed(m: &SolidMap, grains: &[Sphere]) -> usize {
+        (0..m.flags.len()).filter(|&n| m.flags[n] != FLUID && !grains.iter().any(|g| m.inside(g, n))).count()
+    }
+
+    #[test]
+    fn sealed_pockets_follow_moving_grains_as_a_fresh_paint() {
+        // Reference: painting from scratch at the painted centres, where a fluid node with
+        // no fluid neighbour in the stencil is solid. The pair is the one that blew up the
+        // deep-drying run (docs/validation.md): grains of 4.34 and 4.25 lu whose contact
+        // falls within 0.003 lu of node (16, 16, 16), on a line of centres that no lattice
+        // direction is normal to, so that all 18 neighbours of that node are solid (only
+        // within +-0.005 lu of that separation). They approach along the line in repaints of
+        // 0.12 lu from 0.36 lu apart to 0.36 lu of overlap and part again: the node is
+        // sealed on the way in (a fluid node covered), on the way out (a node a grain
+        // leaves stays solid) and opened after (uncovered). At every step the repainted map
+        // must have the solids of the fresh paint, and no fluid node may lack a fluid
+        // neighbour.
+        let a0 = Sphere::new([19.5816, 16.5582, 13.6097], 4.3387, 0);
+        let b0 = Sphere::new([12.4125, 15.2419, 18.1488], 4.2484, 1);
+        let len = dist(std::array::from_fn(|k| a0.centre[k] - b0.centre[k]));
+        let unit: Vec<f64> = (0..3).map(|k| (a0.centre[k] - b0.centre[k]) / len).collect();
+        let place = |apart: f64| {
+            let (mut a, mut b) = (a0, b0);
+            for k in 0..3 {
+                a.centre[k] += 0.5 * apart * unit[k];
+                b.centre[k] -= 0.5 * apart * unit[k];
+            }
+            [a, b]
+        };
+        let path = [0.36, 0.24, 0.12, 0.0, -0.12, -0.24, -0.36, -0.24, -0.12, 0.0, 0.12, 0.24, 0.36];
+        let mut map = fresh(&place(path[0]));
+        let node = map.dims.index(16, 16, 16);
+        for (k, &apart) in path.iter().enumerate().skip(1) {
+            let grains = place(apart);
+            map.update(&grains, REPAINT_TOLERANCE).unwrap();
+            assert_eq!(map.painted(), grains.iter().map(|g| g.centre).collect::<Vec<_>>(), "repaint {k}: not repainted");
+            let want = fresh(&grains);
+            let differ: Vec<usize> = (0..map.flags.len()).filter(|&n| (map.flags[n] == FLUID) != (want.flags[n] == FLUID)).collect();
+            assert!(differ.is_empty(), "repaint {k}: {} nodes differ from the fresh paint, first at {:?}", differ.len(), map.dims.coords(differ[0]));
+            assert_eq!(map.boundary().len(), want.boundary().len(), "repaint {k}");
+            for n in 0..map.flags.len() {
+                if map.flags[n] == FLUID {
+                    let open = map.stencil.iter().filter(|e| **e != [0, 0, 0]).any(|&e| map.flags[map.dims.neighbour(n, e)] == FLUID);
+                    assert!(open, "repaint {k}: fluid node {:?} has no fluid neighbour", map.dims.coords(n));
+                }
+            }
+            // The path must make the pocket, or the test checks nothing.
+            let sealed_here = map.flags[node] != FLUID && !grains.iter().any(|g| map.inside(g, node));
+            assert_eq!(sealed_here, apart == 0.0, "repaint {k} (apart {apart}): node (16, 16, 16) sealed {sealed_here}");
+            assert_eq!(sealed(&map, &grains), usize::from(apart == 0.0), "repaint {k}");
+        }
     }
 
     #[test]

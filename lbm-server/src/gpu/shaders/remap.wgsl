@@ -42,7 +42,7 @@ fn cover(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
 }
 
 // Uncovered nodes: equilibrium at the grain's surface velocity with the weighted mean phi
-// and pressure of their fluid neighbours.
+// and pressure of their fluid neighbours (not those uncovered in the same repaint).
 @compute @workgroup_size(WG)
 fn refill(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let k = prm.offset + linear_id(gid, nwg);
@@ -62,6 +62,25 @@ fn refill(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
             ph += WTG[i] * pm;
             p += WTG[i] * own_pstar(m) * density(pm);
             w += WTG[i];
+        }
+    }
+    if (w == 0.0) {
+        // A pocket this repaint opened whose stencil neighbours are all new too: average
+        // over the old fluid of the 5^3 box instead. Left at phi = 0 and p = 0 beside
+        // wetted solids, such nodes reached 1e13 lu/step in one step (docs/validation.md
+        // section 6.6).
+        for (var dz = -2; dz <= 2; dz++) {
+            for (var dy = -2; dy <= 2; dy++) {
+                for (var dx = -2; dx <= 2; dx++) {
+                    let m = neighbour(c, vec3<i32>(dx, dy, dz));
+                    if (m != n && is_fluid(m)) {
+                        let pm = own_phi(m);
+                        ph += pm;
+                        p += own_pstar(m) * density(pm);
+                        w += 1.0;
+                    }
+                }
+            }
         }
     }
     if (w > 0.0) {
