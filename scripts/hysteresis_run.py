@@ -292,8 +292,11 @@ class Run:
             # through the throats after the menisci look still (docs/hysteresis.md).
             suction = an["suction"]
             drift = abs(suction - seen[-1]) if seen and math.isfinite(suction) else math.inf
+            # No cluster with bulk water at two looks in a row (the driest states): eq. 10
+            # has nothing to settle, and the other conditions decide.
+            unresolved = bool(seen) and not math.isfinite(suction) and not math.isfinite(seen[-1])
             seen.append(suction)
-            suction_ok = drift <= a.suction_tol + a.suction_rel_tol * abs(suction)
+            suction_ok = unresolved or drift <= a.suction_tol + a.suction_rel_tol * abs(suction)
             converged = (pending == 0 and speed_i <= a.motion_tol and speed_u <= a.speed_tol
                          and unb <= a.unbalanced_tol and suction_ok)
             if converged or steps >= a.relax_max:
