@@ -159,6 +159,12 @@ fn step(
     let from = s.solver.step_count();
     let n = s.advance(&spheres, target, alive)?;
     let table = s.table().map_err(|e| format!("integrating the grain loads at LBM step {target}: {e:#}"))?;
+    if let Some(load) = s.implausible_load(&table) {
+        // Found between two guard checks: the guards, run now, say where the fluid went.
+        let d = s.solver.diagnostics().map_err(|e| format!("computing diagnostics at LBM step {target}: {e:#}"))?;
+        let at = check_guards(&s.scene, &d, s.initial_water).map_or_else(|| "no fluid guard fails yet".to_string(), |f| f.to_string());
+        return Err(format!("guard stopped the fluid at LBM step {target} (DEM iteration {}): {load}; {at}", h.dem_iteration));
+    }
     let check = s.scene.numbers.check_every_steps;
     let fresh = h.flags & FLAG_DIAGNOSTICS != 0 || target / check > from / check;
     if fresh {
