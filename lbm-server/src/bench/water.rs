@@ -38,9 +38,7 @@ pub fn water_cost(sizes: &[usize], steps: u64) -> anyhow::Result<Vec<WaterCost>>
         let setup = drop_setup(n, LatticeKind::D3Q19, LatticeKind::D3Q7);
         let mut s = GpuSolver::new(ctx.clone(), &setup)?;
         s.advance((steps / 5).max(2))?;
-        let t = Instant::now();
-        s.advance(steps)?;
-        let step_ms = 1e3 * t.elapsed().as_secs_f64() / steps as f64;
+        let step_ms = time_ms(1, || s.advance(steps))? / steps as f64;
         // Alternate signs so that the drop keeps its size over the repetitions.
         let mut sign = 1.0;
         let reps = 10;

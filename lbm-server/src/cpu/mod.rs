@@ -248,16 +248,21 @@ impl CpuSolver {
         }
         let fresh: std::collections::HashSet<u32> = r.uncovered.iter().map(|&(n, _)| n).collect();
         let mut fills = Vec::new();
+        // phi and rho p* of an old fluid node (None if solid or uncovered by this repaint).
+        let old = |m: usize| {
+            (self.map.flags[m] == FLUID && !fresh.contains(&(m as u32))).then(|| {
+                let ph: f64 = self.h[m * qh..(m + 1) * qh].iter().sum();
+                let ps: f64 = self.g[m * qg..(m + 1) * qg].iter().sum();
+                (ph, ps * self.p.density(ph))
+            })
+        };
         for &(n, grain) in &r.uncovered {
             let n = n as usize;
             let (mut phi, mut p, mut w) = (0.0, 0.0, 0.0);
             for i in 1..qg {
-                let m = self.dims.neighbour(n, self.lg.e[i]);
-                if self.map.flags[m] == FLUID && !fresh.contains(&(m as u32)) {
-                    let ph: f64 = self.h[m * qh..(m + 1) * qh].iter().sum();
-                    let ps: f64 = self.g[m * qg..(m + 1) * qg].iter().sum();
+                if let Some((ph, pr)) = old(self.dims.neighbour(n, self.lg.e[i])) {
                     phi += self.lg.w[i] * ph;
-                    p += self.lg.w[i] * ps * self.p.density(ph);
+                    p += self.lg.w[i] * pr;
                     w += self.lg.w[i];
                 }
             }
@@ -266,15 +271,10 @@ impl CpuSolver {
                 // average over the old fluid of the 5^3 box instead. Left at phi = 0 and
                 // p = 0 beside wetted solids, such nodes reached 1e13 lu/step in one step
                 // (docs/validation.md section 6.6).
-                for (dz, dy, dx) in box_offsets() {
-                    let m = self.dims.neighbour(n, [dx, dy, dz]);
-                    if self.map.flags[m] == FLUID && !fresh.contains(&(m as u32)) {
-                        let ph: f64 = self.h[m * qh..(m + 1) * qh].iter().sum();
-                        let ps: f64 = self.g[m * qg..(m + 1) * qg].iter().sum();
-                        phi += ph;
-                        p += ps * self.p.density(ph);
-                        w += 1.0;
-                    }
+                for (ph, pr) in box_offsets().filter_map(|e| old(self.dims.neighbour(n, e))) {
+                    phi += ph;
+                    p += pr;
+                    w += 1.0;
                 }
             }
             let (phi, p) = if w > 0.0 { (phi / w, p / w) } else { (0.0, 0.0) };
@@ -662,6 +662,6 @@ impl Solver for CpuSolver {
 
 /// Offsets of the 5^3 box around a node, without the node itself: the wider search of a
 /// refill whose stencil neighbours are all new (`apply_remap`).
-fn box_offsets() -> impl Iterator<Item = (i32, i32, i32)> {
-    (-2..=2).flat_map(|z| (-2..=2).flat_map(move |y| (-2..=2).map(move |x| (z, y, x)))).filter(|&o| o != (0, 0, 0))
+fn box_offsets() -> impl Iterator<Item = [i32; 3]> {
+    (-2..=2).flat_map(|z| (-2..=2).flat_map(move |y| (-2..=2).map(move |x| [x, y, z]))).filter(|&e| e != [0, 0, 0])
 }

@@ -150,16 +150,20 @@ impl SolidMap {
             candidates.push(n);
             candidates.extend(self.stencil.iter().map(|&e| self.dims.neighbour(n, e)));
         }
+        if candidates.is_empty() {
+            return;
+        }
         candidates.sort_unstable();
         candidates.dedup();
         let painted: Vec<Sphere> =
             self.grains.iter().zip(&self.painted).map(|(g, &c)| Sphere { centre: c, ..*g }).collect();
         let mut changes = Vec::new();
         for n in candidates {
-            let was_solid = self.flags[n] != FLUID;
-            if was_solid && (self.owner[n] == 0 || self.inside_painted(self.owner[n] as usize - 1, n)) {
+            // Walls and nodes inside their grain are solid whatever their neighbours.
+            if self.painted_solid(n) {
                 continue;
             }
+            let was_solid = self.flags[n] != FLUID;
             let o = sealing_owner(self.dims, &self.stencil, &self.owner, &painted, n, |m| self.painted_solid(m));
             if o != if was_solid { Some(self.owner[n]) } else { None } {
                 changes.push((n, was_solid, o));
