@@ -39,7 +39,7 @@ import sys
 import time
 
 PAPER = {
-    "grains": 3750, "dx": 5e-6, "relax_max": 20000, "dxi": 1.0, "dsr": None, "sr_min": 0.06, "sr_max": 0.99,
+    "grains": 3750, "dx": 5e-6, "relax_max": 20000, "start_relax_max": 40000, "dxi": 1.0, "dsr": None, "sr_min": 0.06, "sr_max": 0.99,
     "margin_lu": 35, "max_points": 200,
 }
 
@@ -70,14 +70,17 @@ def options(argv):
     g = p.add_argument_group("fluid")
     g.add_argument("--dx", type=float, default=10e-6, help="lattice spacing (m) (paper: 5e-6)")
     g.add_argument("--margin-lu", type=int, default=4, help="air margin around the walls' box (lattice units)")
-    g.add_argument("--inset-lu", type=float, default=1.0,
-                   help="the initial water fills the walls' box less this much on every side (lu): Sr starts at 0.81 in "
-                        "the default sample (the shell next to the walls is pore space too)")
+    g.add_argument("--inset-lu", type=float, default=0.5,
+                   help="the initial water fills the walls' box less this much on every side (lu): Sr starts at 0.95 in "
+                        "the default sample, near the paper's 0.96; during the start its water retreats into the throats "
+                        "of the sample's surface, which gives drying its air-entry stage (at 1 lu it starts at 0.81, "
+                        "the shell next to the walls already dry, and drying has no such stage: docs/hysteresis.md)")
     g.add_argument("--theta", type=float, default=25.0, help="contact angle (deg)")
     g.add_argument("--surface-tension", type=float, default=0.072, help="N/m")
     g.add_argument("--water-viscosity", type=float, default=1.33333e-5,
                    help="kinematic viscosity of water (m^2/s), scaled up from 1e-6 so that, with --tau-water, the "
                         "lattice surface tension is ~0.005 (docs/hysteresis.md)")
+    g.add_argument("--air-density", type=float, default=1.2, help="kg/m^3")
     g.add_argument("--air-viscosity", type=float, default=1.5e-5, help="m^2/s")
     g.add_argument("--tau-water", type=float, default=0.6,
                    help="relaxation time of water (with --water-viscosity it sets dt): 0.6 lets the water reach "
@@ -85,16 +88,22 @@ def options(argv):
     g.add_argument("--width", type=float, default=4.0, help="interface width W (lattice units)")
     g.add_argument("--backend", choices=["gpu", "cpu"], default=None, help="lbm-server backend (default gpu)")
     g = p.add_argument_group("saturation path")
-    g.add_argument("--sr-min", type=float, default=0.25, help="drying ends at this Sr (paper: 0.06)")
-    g.add_argument("--sr-max", type=float, default=0.85, help="wetting ends once Sr reaches this (paper: ~1)")
+    g.add_argument("--sr-min", type=float, default=0.5, help="drying ends at this Sr (paper: 0.06)")
+    g.add_argument("--sr-max", type=float, default=0.7, help="wetting ends once Sr reaches this (paper: ~1)")
     g.add_argument("--dxi", type=float, default=None, help="fixed shift per path step (lu; paper: 1)")
-    g.add_argument("--dsr", type=float, default=0.15, help="target change of Sr per path step when --dxi is not given")
+    g.add_argument("--dsr", type=float, default=0.2, help="target change of Sr per path step when --dxi is not given")
     g.add_argument("--max-points", type=int, default=30, help="most path steps in all")
     g = p.add_argument_group("relaxation after each shift")
     g.add_argument("--exchange-steps", type=int, default=2,
                    help="LBM steps per DEM-LBM exchange (the loads are held in between: 10 let grains in narrow wet gaps oscillate to blow-up)")
     g.add_argument("--relax-every", type=int, default=250, help="LBM steps between two convergence checks")
-    g.add_argument("--relax-max", type=int, default=3000, help="most LBM steps of one relaxation")
+    g.add_argument("--relax-max", type=int, default=2500, help="most LBM steps of one relaxation")
+    g.add_argument("--start-relax-max", type=int, default=4000,
+                   help="most LBM steps of the first relaxation, from the water box: in the default sample the water "
+                        "first sits in convex bulges over the sample's surface (suction -0.36 kPa, steady for 500 "
+                        "steps), retreats into the surface throats at 2,500-3,250 steps (+0.34 kPa) and creeps on "
+                        "(+0.38 kPa at 4,000, converged at 6,000 with +0.46); 4,000 keeps the default within 10 "
+                        "minutes (docs/hysteresis.md)")
     g.add_argument("--motion-tol", type=float, default=2e-4, help="interface speed at convergence (lu/step)")
     g.add_argument("--speed-tol", type=float, default=2e-2,
                    help="largest fluid speed at convergence (lu/step): a guard against violent flow; the spurious "
@@ -147,6 +156,8 @@ def options(argv):
         p.error(f"--density-scale {a.density_scale}: need >= 1")
     if not a.inertia_scale >= 1:
         p.error(f"--inertia-scale {a.inertia_scale}: need >= 1")
+    if not (a.relax_max >= 1 and a.start_relax_max >= 1):
+        p.error(f"--relax-max {a.relax_max} and --start-relax-max {a.start_relax_max}: need >= 1")
     if a.grains < 2:
         p.error("--grains: need at least 2")
     a.vtk_at = sorted((float(x) for x in a.vtk_at.split(",") if x.strip()), reverse=True)

@@ -126,7 +126,7 @@ surface_tension_n_m = {a.surface_tension}
 density_kg_m3 = 1000.0
 kinematic_viscosity_m2_s = {a.water_viscosity}
 [fluid.air]
-density_kg_m3 = 1.2
+density_kg_m3 = {a.air_density}
 kinematic_viscosity_m2_s = {a.air_viscosity}
 [numerics]
 tau_water = {a.tau_water}
@@ -270,9 +270,11 @@ class Run:
         return info["water_volume"] / self.s.pore_volume()
 
     def relax(self):
-        """Run until converged (see scripts/hysteresis.py), at most --relax-max LBM steps."""
+        """Run until converged (see scripts/hysteresis.py), at most --relax-max LBM steps
+        (--start-relax-max for the start)."""
         from yade import utils
         a = self.a
+        cap = a.start_relax_max if self.phase == "start" else a.relax_max
         # Before the first exchange: step 0, or the checkpoint's step for a resumed run.
         start = self.coupling.last["lbm_steps_total"] if self.coupling.last else (self.resumed_at or 0)
         k = max(1, a.relax_every // a.exchange_steps)
@@ -299,7 +301,7 @@ class Run:
             suction_ok = unresolved or drift <= a.suction_tol + a.suction_rel_tol * abs(suction)
             converged = (pending == 0 and speed_i <= a.motion_tol and speed_u <= a.speed_tol
                          and unb <= a.unbalanced_tol and suction_ok)
-            if converged or steps >= a.relax_max:
+            if converged or steps >= cap:
                 return {"steps": steps, "converged": converged, "speed_i": speed_i, "speed_u": speed_u, "unb": unb,
                         "drift": drift, "lag": remaining_change(seen),
                         "analysis": an, "info": info}

@@ -2,21 +2,21 @@
 //! this build's lbm-server), and its checkpoint/restart.
 //!
 //! - The default run (the README's main job): Sr falls at every drying step and rises at
-//!   every wetting step; every relaxation after the start converges; the suction rises as
-//!   Sr falls on each branch; over the funicular range both branches cover within Sr
-//!   [0.3, 0.8] they have the same topology (one cluster, no bubble) and their suctions
-//!   agree to 0.1 kPa on average (linear interpolation of each branch): this small sample
-//!   shows no suction hysteresis, unlike the paper's Fig. 3 (docs/hysteresis.md says why);
-//!   p_cap peaks higher on drying than on wetting (paper Fig. 4); the two forms of p_cap
-//!   (eq. 11 and the grain-force form) agree to 0.05 kPa + 5 % at every point; the plots,
-//!   VTK frames and relax.csv are there.
+//!   every wetting step; every relaxation after the start converges; the suction rises as Sr falls on each
+//!   branch (level within 0.05 kPa while air enters); the drying branch holds a higher
+//!   suction than the wetting branch at the same Sr >= 0.55, by 0.2 kPa on average at least,
+//!   and p_cap too, by 0.05 kPa (the hysteresis of the paper's Figs. 3 and 4; the sample's
+//!   start at Sr 0.95 gives drying its air-entry stage, docs/hysteresis.md); p_cap peaks
+//!   higher on drying; the two forms of p_cap (eq. 11 and the grain-force form) agree to
+//!   0.05 kPa + 5 % at every point; the plots, VTK frames and relax.csv are there.
 //! - A run stopped after two path points and resumed from its checkpoint writes the same
 //!   third point as the run that went through: the same steps, iterations, clusters and
 //!   bubbles, Sr within 1e-4 relative, suction and p_cap within 1 % + 0.005 kPa. The fluid
 //!   restarts bit for bit (serve.rs); YADE's saved scene does not hold all of its state (the
 //!   triaxial controller's wall stiffness, now updated every iteration for this reason, was
-//!   worth 2e-4 in Sr), and what remains was measured at 2.5e-6 in Sr and 1.2e-3 in the
-//!   suction of a relaxation stopped mid-way (--relax-max 300 here).
+//!   worth 2e-4 in Sr), and what remains was measured at 4e-5 in Sr (2.5e-6 with an earlier
+//!   build) and 1.2e-3 in the suction and p_cap of a relaxation stopped mid-way
+//!   (--relax-max 300 here).
 //! - Bad options are refused before any work, naming the option.
 
 use std::path::{Path, PathBuf};
@@ -78,17 +78,17 @@ fn interp(pts: &[(f64, f64)], x: f64) -> Option<f64> {
 }
 
 #[test]
-fn default_run_dries_and_wets_along_one_retention_curve() {
+fn default_run_shows_drying_suction_above_wetting() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().to_str().expect("utf-8 path");
     let t = Instant::now();
-    let (ok, log) = hysteresis(&["--out", out], Duration::from_secs(1500));
+    let (ok, log) = hysteresis(&["--out", out], Duration::from_secs(1800));
     println!("{log}\n[default run: {:.0} s]", t.elapsed().as_secs_f64());
     assert!(ok, "hysteresis.py failed:\n{log}");
     let rs = rows(&dir.path().join("hysteresis.csv"));
     let branch = |ph: &str| rs.iter().filter(|r| r["phase"] == ph).collect::<Vec<_>>();
     let (dry, wet) = (branch("drying"), branch("wetting"));
-    assert!(dry.len() >= 4 && wet.len() >= 4, "{} drying and {} wetting points", dry.len(), wet.len());
+    assert!(dry.len() >= 3 && wet.len() >= 2, "{} drying and {} wetting points", dry.len(), wet.len());
     // Sr monotone along each branch (from the point before the branch).
     let start = num(&rs[0], "saturation");
     let mut last = start;
@@ -107,49 +107,59 @@ fn default_run_dries_and_wets_along_one_retention_curve() {
         let (a, b) = (num(r, "p_cap_kpa"), num(r, "p_cap_grain_kpa"));
         assert!((a - b).abs() <= 0.05 + 0.05 * a.abs().max(b.abs()), "point {}: p_cap {a} kPa (eq. 11) vs {b} kPa (grain form)", r["point"]);
     }
-    // Hysteresis: drying suction above wetting suction over the shared funicular range.
+    // Hysteresis (paper Fig. 3): at every wetting state of the upper funicular and capillary
+    // range (Sr >= 0.55) the drying branch (start included, linear interpolation at the
+    // same Sr) holds a higher suction. Measured: +0.45 kPa at Sr 0.64 and +0.81 kPa at
+    // 0.85, from the drying branch's air-entry plateau (0.46-0.55 kPa from Sr 0.95 to
+    // 0.62) against the wetting water that overfills the surface pores (docs/hysteresis.md).
+    // Bound: 0.2 kPa on average, twice the largest gap of the first default (start at
+    // Sr 0.81, one retention curve: |gap| <= 0.10 kPa, 0.05 on average); and nowhere
+    // reversed by more than that noise (the branches meet where the loop closes, below
+    // Sr ~0.5).
     let pts = |b: &[&std::collections::HashMap<String, String>]| -> Vec<(f64, f64)> {
         b.iter().map(|r| (num(r, "saturation"), num(r, "suction_kpa"))).filter(|p| p.1.is_finite()).collect()
     };
     let mut pd = pts(&dry);
     pd.insert(0, (start, num(&rs[0], "suction_kpa")));
     let pw = pts(&wet);
-    let (min, max) = (|p: &[(f64, f64)]| p.iter().map(|q| q.0).fold(f64::MAX, f64::min), |p: &[(f64, f64)]| p.iter().map(|q| q.0).fold(f64::MIN, f64::max));
-    let lo = 0.3f64.max(min(&pd)).max(min(&pw));
-    let hi = 0.8f64.min(max(&pd)).min(max(&pw));
-    assert!(hi - lo >= 0.2, "the branches share only Sr {lo:.2}..{hi:.2} of the funicular range");
-    // Both branches have one water cluster and no air bubble over the shared range: the
-    // same topology. The paper attributes its hysteresis at one contact angle to the
-    // topology (more bubbles on drying); with the same topology on both branches, and every
-    // pore of a 30-grain sample open to the air margin, the two branches follow one curve,
-    // to within what the relaxation leaves (docs/hysteresis.md). Before the suction
-    // criterion, the relaxation lag put the wetting branch 0.2-0.3 kPa above the drying
-    // branch; this fails if it comes back.
-    for r in rs.iter().filter(|r| (lo..=hi).contains(&num(r, "saturation"))) {
-        assert_eq!((num(r, "clusters"), num(r, "bubbles")), (1.0, 0.0), "point {}: topology", r["point"]);
+    let gaps: Vec<(f64, f64)> = pw.iter().filter_map(|&(sr, s)| interp(&pd, sr).map(|d| (sr, d - s))).collect();
+    for (sr, g) in &gaps {
+        println!("Sr {sr:.3}: suction drying - wetting {g:+.3} kPa");
+        assert!(*g > -0.1, "at Sr {sr:.3} the wetting suction is {:.3} kPa above the drying one", -g);
     }
-    let mut gap = 0.0;
-    for k in 0..=20 {
-        let sr = lo + (hi - lo) * k as f64 / 20.0;
-        let (d, w) = (interp(&pd, sr).expect("drying branch"), interp(&pw, sr).expect("wetting branch"));
-        println!("Sr {sr:.3}: suction drying {d:.3} kPa, wetting {w:.3} kPa");
-        gap += (d - w) / 21.0;
-    }
-    println!("mean suction gap drying - wetting over Sr {lo:.2}..{hi:.2}: {gap:+.3} kPa");
-    assert!(gap.abs() < 0.1, "the branches are {gap:+.3} kPa apart on average, with the same topology");
-    // Each branch is a retention curve: the suction rises as the sample dries.
+    let upper: Vec<f64> = gaps.iter().filter(|p| p.0 >= 0.55).map(|p| p.1).collect();
+    assert!(!upper.is_empty(), "no wetting state at Sr >= 0.55 within the drying branch: {gaps:?}");
+    let mean = upper.iter().sum::<f64>() / upper.len() as f64;
+    println!("mean suction gap drying - wetting at Sr >= 0.55: {mean:+.3} kPa over {} states", upper.len());
+    assert!(mean >= 0.2, "drying suction only {mean:+.3} kPa above wetting at Sr >= 0.55");
+    // Each branch is a retention curve: the suction rises as the sample dries, except that
+    // it may hold level (within 0.05 kPa) while air enters on drying.
     for (name, b) in [("drying", &pd), ("wetting", &pw)] {
         let mut p = b.clone();
         p.sort_by(|a, b| a.0.total_cmp(&b.0));
         for w in p.windows(2) {
-            assert!(w[1].1 < w[0].1, "{name}: suction {} kPa at Sr {} but {} kPa at Sr {}", w[0].1, w[0].0, w[1].1, w[1].0);
+            assert!(w[1].1 < w[0].1 + 0.05, "{name}: suction {} kPa at Sr {} but {} kPa at Sr {}", w[0].1, w[0].0, w[1].1, w[1].0);
         }
     }
     // The relaxations after the start converged (suction, interfaces, flow, grains), within
-    // --relax-max.
+    // --relax-max. The start is cut at --start-relax-max, after its water has left the
+    // metastable bulges over the sample's surface, while its menisci still creep.
     for r in rs.iter().skip(1) {
         assert_eq!(r["converged"], "1", "point {} did not converge in {} steps", r["point"], r["relax_steps"]);
     }
+    // p_cap follows the suction (paper Fig. 4: drying above wetting): at the same wetting
+    // states, eq. 11 on the drying branch is higher by 0.05 kPa on average at least
+    // (measured +0.10 and +0.14 kPa; the first default's branches agreed within 0.035).
+    let mut pc = dry.iter().map(|r| (num(r, "saturation"), num(r, "p_cap_kpa"))).collect::<Vec<_>>();
+    pc.insert(0, (start, num(&rs[0], "p_cap_kpa")));
+    let pc_gaps: Vec<f64> = wet
+        .iter()
+        .filter(|r| num(r, "saturation") >= 0.55)
+        .filter_map(|r| interp(&pc, num(r, "saturation")).map(|d| d - num(r, "p_cap_kpa")))
+        .collect();
+    let pc_mean = pc_gaps.iter().sum::<f64>() / pc_gaps.len().max(1) as f64;
+    println!("mean p_cap gap drying - wetting at Sr >= 0.55: {pc_mean:+.3} kPa over {} states", pc_gaps.len());
+    assert!(!pc_gaps.is_empty() && pc_mean >= 0.05, "p_cap on drying only {pc_mean:+.3} kPa above wetting");
     // The peak of p_cap is higher on drying than on wetting (paper: 3.05 and 2.37 kPa).
     let peak = |b: &[&std::collections::HashMap<String, String>]| b.iter().map(|r| num(r, "p_cap_kpa")).fold(f64::MIN, f64::max);
     let (pd_max, pw_max) = (peak(&dry), peak(&wet));
@@ -166,8 +176,12 @@ fn default_run_dries_and_wets_along_one_retention_curve() {
     }
 }
 
-const SMALL: [&str; 12] =
-    ["--grains", "12", "--margin-lu", "3", "--relax-max", "300", "--relax-every", "100", "--max-points", "3", "--vtk-at", ""];
+// The first default path (water box 1 lu inside the walls, shifts of ~0.15 in Sr) with every
+// relaxation cut at 300 steps: the resume must reproduce a state caught mid-way.
+const SMALL: [&str; 18] = [
+    "--grains", "12", "--margin-lu", "3", "--relax-max", "300", "--start-relax-max", "300", "--relax-every", "100",
+    "--max-points", "3", "--vtk-at", "", "--inset-lu", "1", "--dsr", "0.15",
+];
 
 #[test]
 fn a_resumed_run_continues_as_the_uninterrupted_one() {
@@ -216,6 +230,7 @@ fn bad_options_are_refused_before_any_work() {
         (&["--d-min", "-1"][..], "--d-min"),
         (&["--dxi", "50"][..], "--dxi"),
         (&["--suction-tol", "-1"][..], "--suction-tol"),
+        (&["--start-relax-max", "0"][..], "--start-relax-max"),
         (&["--resume", "/nonexistent/run"][..], "--resume"),
     ] {
         let t = Instant::now();
