@@ -139,6 +139,31 @@ fn chunked_bindings_agree() {
 }
 
 #[test]
+fn one_direction_per_binding_agrees() {
+    // Cap bindings at one population: 19 + 7 chunks, 32 storage buffers and the uniform one.
+    // That is more than wgpu 30's default combined buffer limit (28), which lavapipe hits
+    // above ~290^3 (128 MiB bindings): the device must be asked for the adapter's own limit,
+    // and a grid beyond it refused by the memory plan with its message, never by a wgpu
+    // validation error while the kernels are built (found with a 320^3 grid of 3,750 grains).
+    let s = setup(LatticeKind::D3Q19, LatticeKind::D3Q7, Collision::Trt, ViscosityBlend::LinearTau);
+    let cap = 4 * s.dims.count() as u64;
+    let ctx = shared_context().expect("GPU adapter (lavapipe in CI)");
+    let fits = ctx.report.max_storage_buffers_per_shader_stage >= 32 && ctx.report.max_buffers_per_shader_stage >= 33;
+    println!("adapter: {}", ctx.report);
+    match GpuSolver::with_binding_limit(ctx, &s, cap) {
+        Ok(g) => {
+            assert_eq!((g.memory_plan().g_chunks, g.memory_plan().h_chunks), (19, 7));
+            drop(g);
+            compare(&s, 61, cap);
+        }
+        Err(e) => {
+            assert!(!fits, "the adapter holds 33 buffers per stage, yet the solver was refused: {e}");
+            assert!(e.to_string().contains("storage buffers per kernel"), "refused without the plan's message: {e}");
+        }
+    }
+}
+
+#[test]
 fn moving_grains_and_loads_agree() {
     // Two grains in the drop's edge, one translating and spinning (repainted several times:
     // 1.3 lu in 64 steps, with covered and uncovered nodes), one fixed. Checks the moving

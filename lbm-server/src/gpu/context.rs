@@ -31,6 +31,8 @@ pub struct AdapterReport {
     pub max_storage_buffer_binding_size: u64,
     pub max_buffer_size: u64,
     pub max_storage_buffers_per_shader_stage: u32,
+    /// Storage and uniform buffers together (wgpu's combined per-stage limit).
+    pub max_buffers_per_shader_stage: u32,
     pub max_compute_workgroups_per_dimension: u32,
 }
 
@@ -38,14 +40,15 @@ impl std::fmt::Display for AdapterReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} ({}, {}, driver {}): max storage binding {} MiB, max buffer {} MiB, {} storage buffers per stage",
+            "{} ({}, {}, driver {}): max storage binding {} MiB, max buffer {} MiB, {} storage buffers per stage ({} buffers in all)",
             self.name,
             self.backend,
             self.device_type,
             self.driver,
             self.max_storage_buffer_binding_size >> 20,
             self.max_buffer_size >> 20,
-            self.max_storage_buffers_per_shader_stage
+            self.max_storage_buffers_per_shader_stage,
+            self.max_buffers_per_shader_stage
         )
     }
 }
@@ -61,6 +64,7 @@ fn report(a: &wgpu::Adapter) -> AdapterReport {
         max_storage_buffer_binding_size: l.max_storage_buffer_binding_size as u64,
         max_buffer_size: l.max_buffer_size,
         max_storage_buffers_per_shader_stage: l.max_storage_buffers_per_shader_stage,
+        max_buffers_per_shader_stage: l.max_buffers_and_acceleration_structures_per_shader_stage,
         max_compute_workgroups_per_dimension: l.max_compute_workgroups_per_dimension,
     }
 }
@@ -121,6 +125,10 @@ impl GpuContext {
             max_storage_buffer_binding_size: al.max_storage_buffer_binding_size,
             max_buffer_size: al.max_buffer_size,
             max_storage_buffers_per_shader_stage: al.max_storage_buffers_per_shader_stage,
+            // wgpu 30 also caps storage + uniform buffers together (28 by default): a grid
+            // cut into many population chunks (lavapipe's 128 MiB bindings above ~290^3)
+            // needs the adapter's own figure, as for the storage count above.
+            max_buffers_and_acceleration_structures_per_shader_stage: al.max_buffers_and_acceleration_structures_per_shader_stage,
             max_compute_workgroup_storage_size: al.max_compute_workgroup_storage_size,
             ..wgpu::Limits::default()
         };

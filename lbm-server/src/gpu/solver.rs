@@ -165,6 +165,9 @@ fn memory_budget(device_type: &str) -> Option<u64> {
     None
 }
 
+/// Uniform buffers in the kernels' bind group (the step parameters, `prm`).
+const UNIFORM_BINDINGS: u32 = 1;
+
 /// The memory plan within the adapter's limits (bindings capped at `cap`) and budget.
 fn plan_for(ctx: &GpuContext, dims: Dims, lg: LatticeKind, lh: LatticeKind, boundary: usize, cap: u64) -> Result<MemoryPlan, GpuError> {
     let l = &ctx.limits;
@@ -175,7 +178,9 @@ fn plan_for(ctx: &GpuContext, dims: Dims, lg: LatticeKind, lh: LatticeKind, boun
         boundary,
         (l.max_storage_buffer_binding_size as u64).min(cap),
         l.max_buffer_size,
-        l.max_storage_buffers_per_shader_stage,
+        // The kernels' one uniform buffer (the step parameters) counts against the
+        // combined buffer limit too.
+        l.max_storage_buffers_per_shader_stage.min(l.max_buffers_and_acceleration_structures_per_shader_stage.saturating_sub(UNIFORM_BINDINGS)),
     )?;
     if let Some(b) = memory_budget(&ctx.report.device_type) {
         plan.check_budget(b, false)?;
