@@ -109,9 +109,9 @@ fn default_run_shows_drying_suction_above_wetting() {
     }
     // Hysteresis (paper Fig. 3): at every wetting state of the upper funicular and capillary
     // range (Sr >= 0.55) the drying branch (start included, linear interpolation at the
-    // same Sr) holds a higher suction. Measured: +0.45 kPa at Sr 0.64 and +0.81 kPa at
-    // 0.85, from the drying branch's air-entry plateau (0.46-0.55 kPa from Sr 0.95 to
-    // 0.62) against the wetting water that overfills the surface pores (docs/hysteresis.md).
+    // same Sr) holds a higher suction. Measured: +0.30 kPa at Sr 0.62 and +0.68 kPa at
+    // 0.81, from the drying branch's air-entry plateau (0.38-0.45 kPa from Sr 0.95 to
+    // 0.61) against the wetting water that overfills the surface pores (docs/hysteresis.md).
     // Bound: 0.2 kPa on average, twice the largest gap of the first default (start at
     // Sr 0.81, one retention curve: |gap| <= 0.10 kPa, 0.05 on average); and nowhere
     // reversed by more than that noise (the branches meet where the loop closes, below
@@ -149,7 +149,7 @@ fn default_run_shows_drying_suction_above_wetting() {
     }
     // p_cap follows the suction (paper Fig. 4: drying above wetting): at the same wetting
     // states, eq. 11 on the drying branch is higher by 0.05 kPa on average at least
-    // (measured +0.10 and +0.14 kPa; the first default's branches agreed within 0.035).
+    // (measured +0.06 and +0.13 kPa; the first default's branches agreed within 0.035).
     let mut pc = dry.iter().map(|r| (num(r, "saturation"), num(r, "p_cap_kpa"))).collect::<Vec<_>>();
     pc.insert(0, (start, num(&rs[0], "p_cap_kpa")));
     let pc_gaps: Vec<f64> = wet
