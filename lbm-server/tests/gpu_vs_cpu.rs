@@ -150,10 +150,10 @@ fn one_direction_per_binding_agrees() {
     let ctx = shared_context().expect("GPU adapter (lavapipe in CI)");
     let fits = ctx.report.max_storage_buffers_per_shader_stage >= 32 && ctx.report.max_buffers_per_shader_stage >= 33;
     println!("adapter: {}", ctx.report);
-    match GpuSolver::with_binding_limit(ctx, &s, cap) {
-        Ok(g) => {
-            assert_eq!((g.memory_plan().g_chunks, g.memory_plan().h_chunks), (19, 7));
-            drop(g);
+    // The plan decides; `compare` then builds the solver (its kernels included) or fails.
+    match GpuSolver::plan_with_binding_limit(&ctx, &s, cap) {
+        Ok(plan) => {
+            assert_eq!((plan.g_chunks, plan.h_chunks), (19, 7));
             compare(&s, 61, cap);
         }
         Err(e) => {

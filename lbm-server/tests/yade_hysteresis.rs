@@ -2,11 +2,12 @@
 //! this build's lbm-server), and its checkpoint/restart.
 //!
 //! - The default run (the README's main job): Sr falls at every drying step and rises at
-//!   every wetting step; every relaxation after the start converges; the suction rises as Sr falls on each
-//!   branch (level within 0.05 kPa while air enters); the drying branch holds a higher
-//!   suction than the wetting branch at the same Sr >= 0.55, by 0.2 kPa on average at least,
-//!   and p_cap too, by 0.05 kPa (the hysteresis of the paper's Figs. 3 and 4; the sample's
-//!   start at Sr 0.95 gives drying its air-entry stage, docs/hysteresis.md); p_cap peaks
+//!   every wetting step; every relaxation after the start converges; the suction rises as
+//!   Sr falls on each branch (level within 0.05 kPa while air enters); the drying branch
+//!   holds a higher suction than the wetting branch at the same Sr >= 0.55, by 0.2 kPa on
+//!   average at least, and p_cap too, by 0.05 kPa (the hysteresis of the paper's Figs. 3
+//!   and 4; the sample's start at Sr 0.95 gives drying its air-entry stage,
+//!   docs/hysteresis.md); p_cap peaks
 //!   higher on drying; the two forms of p_cap (eq. 11 and the grain-force form) agree to
 //!   0.05 kPa + 5 % at every point; the plots, VTK frames and relax.csv are there.
 //! - A run stopped after two path points and resumed from its checkpoint writes the same
