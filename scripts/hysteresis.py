@@ -156,6 +156,8 @@ def options(argv):
         p.error(f"--density-scale {a.density_scale}: need >= 1")
     if not a.inertia_scale >= 1:
         p.error(f"--inertia-scale {a.inertia_scale}: need >= 1")
+    if not a.air_density > 0:
+        p.error(f"--air-density {a.air_density}: need > 0 kg/m^3")
     if not (a.relax_max >= 1 and a.start_relax_max >= 1):
         p.error(f"--relax-max {a.relax_max} and --start-relax-max {a.start_relax_max}: need >= 1")
     if a.grains < 2:

@@ -232,6 +232,7 @@ fn bad_options_are_refused_before_any_work() {
         (&["--dxi", "50"][..], "--dxi"),
         (&["--suction-tol", "-1"][..], "--suction-tol"),
         (&["--start-relax-max", "0"][..], "--start-relax-max"),
+        (&["--air-density", "-1"][..], "--air-density"),
         (&["--resume", "/nonexistent/run"][..], "--resume"),
     ] {
         let t = Instant::now();
