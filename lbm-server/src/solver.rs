@@ -70,49 +70,97 @@ impl Diagnostics {
 impl Diagnostics {
     /// Reference reduction on the host, in f64 (the GPU reduces in f32 partial sums).
     pub fn from_fields(f: &Fields, rho_l: f64, rho_g: f64, step: u64) -> Self {
-        let mut d = Diagnostics { step, ..Default::default() };
-        let (mut pw, mut pa) = (0.0, 0.0);
+        let mut r = Reducer::new(rho_l, rho_g);
         for n in 0..f.dims.count() {
-            if f.flags[n] != FLUID {
-                continue;
-            }
-            let phi = f.phi[n];
-            let p = f.pressure[n];
-            let u = f.velocity[n];
-            if !(phi.is_finite() && p.is_finite() && u.iter().all(|c| c.is_finite())) {
-                if d.first_nonfinite.is_none() {
-                    d.first_nonfinite = Some(n as u64);
-                }
-                d.nonfinite += 1;
-                continue;
-            }
-            d.fluid_nodes += 1;
-            d.water_volume += phi;
-            if phi > 0.5 {
-                d.water_nodes += 1;
-            }
-            let rho = rho_g + phi * (rho_l - rho_g);
-            let u2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
-            d.kinetic_energy += 0.5 * rho * u2;
-            for a in 0..3 {
-                d.momentum[a] += rho * u[a];
-            }
-            let s = u2.sqrt();
-            if s > d.max_speed {
-                d.max_speed = s;
-                d.max_speed_node = n as u64;
-            }
-            if phi > 1.0 - BULK {
-                pw += p;
-                d.bulk_water_nodes += 1;
-            } else if phi < BULK {
-                pa += p;
-                d.bulk_air_nodes += 1;
+            if f.flags[n] == FLUID {
+                r.add(n as u64, f.phi[n], f.pressure[n], f.velocity[n]);
             }
         }
+        r.finish(step)
+    }
+}
+
+/// The whole-domain reductions of `Diagnostics`, node by node (fluid nodes only) and
+/// mergeable, so that parts of the domain can be reduced apart and merged in order.
+#[derive(Clone, Debug)]
+pub struct Reducer {
+    d: Diagnostics,
+    rho_l: f64,
+    rho_g: f64,
+    pw: f64,
+    pa: f64,
+}
+
+impl Reducer {
+    pub fn new(rho_l: f64, rho_g: f64) -> Self {
+        Reducer { d: Diagnostics::default(), rho_l, rho_g, pw: 0.0, pa: 0.0 }
+    }
+
+    /// Fluid node n with phi, pressure and velocity (lattice units).
+    pub fn add(&mut self, n: u64, phi: f64, p: f64, u: [f64; 3]) {
+        let d = &mut self.d;
+        if !(phi.is_finite() && p.is_finite() && u.iter().all(|c| c.is_finite())) {
+            if d.first_nonfinite.is_none() {
+                d.first_nonfinite = Some(n);
+            }
+            d.nonfinite += 1;
+            return;
+        }
+        d.fluid_nodes += 1;
+        d.water_volume += phi;
+        if phi > 0.5 {
+            d.water_nodes += 1;
+        }
+        let rho = self.rho_g + phi * (self.rho_l - self.rho_g);
+        let u2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+        d.kinetic_energy += 0.5 * rho * u2;
+        for a in 0..3 {
+            d.momentum[a] += rho * u[a];
+        }
+        let s = u2.sqrt();
+        if s > d.max_speed {
+            d.max_speed = s;
+            d.max_speed_node = n;
+        }
+        if phi > 1.0 - BULK {
+            self.pw += p;
+            d.bulk_water_nodes += 1;
+        } else if phi < BULK {
+            self.pa += p;
+            d.bulk_air_nodes += 1;
+        }
+    }
+
+    /// Add the nodes of `o`, which come after this reducer's in node order.
+    pub fn merge(&mut self, o: &Reducer) {
+        let (d, e) = (&mut self.d, &o.d);
+        if d.first_nonfinite.is_none() {
+            d.first_nonfinite = e.first_nonfinite;
+        }
+        d.nonfinite += e.nonfinite;
+        d.fluid_nodes += e.fluid_nodes;
+        d.water_volume += e.water_volume;
+        d.water_nodes += e.water_nodes;
+        d.kinetic_energy += e.kinetic_energy;
+        for a in 0..3 {
+            d.momentum[a] += e.momentum[a];
+        }
+        if e.max_speed > d.max_speed {
+            d.max_speed = e.max_speed;
+            d.max_speed_node = e.max_speed_node;
+        }
+        d.bulk_water_nodes += e.bulk_water_nodes;
+        d.bulk_air_nodes += e.bulk_air_nodes;
+        self.pw += o.pw;
+        self.pa += o.pa;
+    }
+
+    pub fn finish(&self, step: u64) -> Diagnostics {
+        let mut d = self.d.clone();
+        d.step = step;
         d.fluid_nodes += d.nonfinite;
-        d.pressure_water = if d.bulk_water_nodes > 0 { pw / d.bulk_water_nodes as f64 } else { f64::NAN };
-        d.pressure_air = if d.bulk_air_nodes > 0 { pa / d.bulk_air_nodes as f64 } else { f64::NAN };
+        d.pressure_water = if d.bulk_water_nodes > 0 { self.pw / d.bulk_water_nodes as f64 } else { f64::NAN };
+        d.pressure_air = if d.bulk_air_nodes > 0 { self.pa / d.bulk_air_nodes as f64 } else { f64::NAN };
         d
     }
 }
@@ -197,35 +245,75 @@ pub fn resume_common(state: &SolverState, backend: &str, sizes: &[usize], map: &
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
+    /// A hardware GPU when wgpu finds one (or LBM_ADAPTER names one), otherwise the native
+    /// CPU engine; Vulkan on the CPU (lavapipe) only when asked for with `gpu`.
+    Auto,
     /// wgpu: any Vulkan/Metal/DX12 GPU, or Mesa's lavapipe on a CPU-only machine.
     Gpu,
-    /// The f64 CPU reference (slow; small grids and cross-checks).
+    /// The native CPU engine (f32, multi-threaded, vectorised; cpu/).
     Cpu,
+    /// The same CPU engine in f64: the oracle the others are tested against.
+    Reference,
 }
 
 impl Backend {
-    /// `LBM_BACKEND=cpu|gpu` (default gpu), for tests and scripts.
+    /// `LBM_BACKEND=auto|gpu|cpu|reference` (default auto), for tests and scripts.
     pub fn from_env() -> Backend {
         match std::env::var("LBM_BACKEND").as_deref() {
             Ok("cpu") => Backend::Cpu,
-            _ => Backend::Gpu,
+            Ok("gpu") => Backend::Gpu,
+            Ok("reference") => Backend::Reference,
+            _ => Backend::Auto,
         }
     }
+
+    /// The backend `self` runs on this machine (never Auto) and why.
+    pub fn resolve(self) -> (Backend, String) {
+        match self {
+            Backend::Auto => auto_choice().clone(),
+            b => (b, "asked for".to_string()),
+        }
+    }
+}
+
+/// What `Backend::Auto` picks here (decided once per process: it enumerates the adapters).
+fn auto_choice() -> &'static (Backend, String) {
+    static CHOICE: std::sync::OnceLock<(Backend, String)> = std::sync::OnceLock::new();
+    CHOICE.get_or_init(|| {
+        if let Ok(name) = std::env::var("LBM_ADAPTER") {
+            return (Backend::Gpu, format!("LBM_ADAPTER={name:?} asks for a GPU adapter"));
+        }
+        let adapters = crate::gpu::describe_adapters();
+        match adapters.iter().find(|a| matches!(a.device_type.as_str(), "DiscreteGpu" | "IntegratedGpu" | "VirtualGpu")) {
+            Some(a) => (Backend::Gpu, format!("GPU adapter {} ({})", a.name, a.device_type)),
+            None => {
+                let seen = if adapters.is_empty() {
+                    "no GPU adapter".to_string()
+                } else {
+                    let names: Vec<String> = adapters.iter().map(|a| format!("{} ({})", a.name, a.device_type)).collect();
+                    format!("no hardware GPU (adapters: {})", names.join(", "))
+                };
+                (Backend::Cpu, format!("{seen}: the native CPU engine ({} threads); --backend gpu runs the WGSL kernels on a software adapter", rayon::current_num_threads()))
+            }
+        }
+    })
 }
 
 /// Host bytes per node of a `grid::Setup` (phi, p*, velocity in f64, flag, owner).
 pub const SETUP_BYTES_PER_NODE: u64 = 8 + 8 + 24 + 4 + 4;
 
 /// Refuse a grid the machine cannot hold, before anything is allocated: the host arrays of
-/// the setup (and, for the CPU reference, its f64 populations), and on the GPU the adapter's
+/// the setup (and, for the CPU engine, its populations), and on the GPU the adapter's
 /// binding, buffer and memory limits.
 pub fn check_capacity(dims: crate::grid::Dims, params: &crate::physics::params::LatticeParams, backend: Backend) -> anyhow::Result<()> {
     let nodes = dims.count() as u64;
-    let (qg, qh) = (crate::lattice::Lattice::new(params.lattice_g).q() as u64, crate::lattice::Lattice::new(params.lattice_h).q() as u64);
-    let host = nodes * match backend {
-        Backend::Cpu => SETUP_BYTES_PER_NODE + 8 * (2 * (qg + qh) + 1),
-        Backend::Gpu => SETUP_BYTES_PER_NODE,
-    };
+    let backend = backend.resolve().0;
+    let host = nodes
+        * match backend {
+            Backend::Cpu => SETUP_BYTES_PER_NODE + crate::cpu::bytes_per_node(params, 4, 4),
+            Backend::Reference => SETUP_BYTES_PER_NODE + crate::cpu::bytes_per_node(params, 8, 8),
+            _ => SETUP_BYTES_PER_NODE,
+        };
     if let Some(avail) = crate::gpu::solver::host_available_bytes() {
         let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
         anyhow::ensure!(
@@ -244,9 +332,10 @@ pub fn check_capacity(dims: crate::grid::Dims, params: &crate::physics::params::
 
 /// Build a solver for `setup` on the chosen backend.
 pub fn make_solver(setup: &crate::grid::Setup, backend: Backend) -> anyhow::Result<Box<dyn Solver>> {
-    match backend {
-        Backend::Cpu => Ok(Box::new(crate::cpu::CpuSolver::new(setup))),
-        Backend::Gpu => {
+    match backend.resolve().0 {
+        Backend::Cpu => crate::cpu::build::<f32>(setup),
+        Backend::Reference => crate::cpu::build::<f64>(setup),
+        _ => {
             let ctx = crate::gpu::shared_context()?;
             Ok(Box::new(crate::gpu::GpuSolver::new(ctx, setup)?))
         }

@@ -14,11 +14,7 @@ use std::fmt::Write;
 /// Threads per workgroup of the per-node kernels.
 pub const WORKGROUP: u32 = 128;
 
-/// Phase-field populations are stored as i32 fixed point, value = raw / 2^30 (range +-2,
-/// resolution 9.3e-10). Streaming moves integers and the collision gives the rest
-/// population the integer remainder, so sum(phi) is conserved bit for bit; f32 storage
-/// drifted by 3e-6 in 10,000 steps from rounding alone.
-pub const H_SCALE: f64 = (1u64 << 30) as f64;
+pub use crate::physics::params::H_SCALE;
 
 pub const COMMON: &str = include_str!("shaders/common.wgsl");
 pub const PHASE: &str = include_str!("shaders/phase.wgsl");

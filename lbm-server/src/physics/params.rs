@@ -100,6 +100,15 @@ impl LatticeParams {
     }
 }
 
+/// Phase-field populations of the f32 engines (GPU, native CPU) are stored as i32 fixed
+/// point, value = raw / 2^30 (range +-2, resolution 9.3e-10). Streaming moves integers and
+/// the collision gives the rest population the integer remainder, so sum(phi) is conserved
+/// bit for bit; f32 storage drifted by 3e-6 in 10,000 steps from rounding alone.
+pub const H_SCALE: f64 = (1u64 << 30) as f64;
+
+/// Largest |h| the fixed point stores (the range is +-2).
+pub const H_CLAMP: f64 = 1.9;
+
 /// TRT antisymmetric relaxation time for the magic parameter 3/16.
 pub fn trt_tau_minus(tau_plus: f64) -> f64 {
     0.5 + (3.0 / 16.0) / (tau_plus - 0.5)

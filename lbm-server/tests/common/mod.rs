@@ -7,6 +7,8 @@
 //! there as CSV files (`scripts/plot_validation.py` plots them).
 #![allow(dead_code)]
 
+pub mod agreement;
+
 use lbm_server::grid::{profile, Dims, Flag, Setup, FLUID};
 use lbm_server::lattice::LatticeKind;
 use lbm_server::physics::params::{Collision, LatticeParams, ViscosityBlend};

@@ -1,0 +1,228 @@
+//! Moving grains on the CPU engine: new kinematics, and the repaint of grains that moved
+//! (the twin of `gpu/shaders/remap.wgsl`; docs/model.md, "Repainting").
+//!
+//! The engine stores post-collision populations and pulls the incoming ones (mod.rs), so a
+//! change of the solid map or of a wall velocity changes what a pull returns. Both are
+//! written so that the incoming populations every fluid node had before the change are the
+//! ones it has after, as in a layout that stores them (the oracle's and the GPU's):
+//! - new velocities: each link's stored bounce-back term is rebased to the new wall
+//!   velocity (`rebase`);
+//! - a repaint: the incoming populations of the nodes around the changed ones are read
+//!   with the old map, the repaint is applied to them (covered nodes leave the books,
+//!   uncovered nodes are refilled), and they are stored back with the new map.
+
+use super::real::Real;
+use super::stencil::{Stencil, QMAX};
+use super::Engine;
+use crate::grid::FLUID;
+use crate::particles::solid_map::REPAINT_TOLERANCE;
+use crate::particles::{min_image, Remap, Sphere};
+use rayon::prelude::*;
+use std::collections::{BTreeSet, HashMap, HashSet};
+
+/// Incoming populations of one node.
+struct Incoming<T: Real> {
+    g: [T; QMAX],
+    h: [T::Pop; QMAX],
+}
+
+/// Offsets of the 5^3 box around a node, without the node itself: the wider search of a
+/// refill whose stencil neighbours are all new.
+fn box_offsets() -> impl Iterator<Item = [i32; 3]> {
+    (-2..=2).flat_map(|z| (-2..=2).flat_map(move |y| (-2..=2).map(move |x| [x, y, z]))).filter(|&e| e != [0, 0, 0])
+}
+
+impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
+    fn incoming(&self, n: usize) -> Incoming<T> {
+        let mut s = Incoming { g: [T::default(); QMAX], h: [T::Pop::default(); QMAX] };
+        for i in 0..G::Q {
+            s.g[i] = self.pull_g(n, i);
+        }
+        for i in 0..H::Q {
+            s.h[i] = self.pull_h(n, i);
+        }
+        s
+    }
+
+    /// (phi, rho p*) of the incoming populations.
+    fn phi_and_pressure(&self, s: &Incoming<T>) -> (f64, f64) {
+        let phi: f64 = s.h[..H::Q].iter().map(|&v| T::unpop(v).f64()).sum();
+        let ps: f64 = s.g[..G::Q].iter().map(|v| v.f64()).sum();
+        (phi, ps * self.p.density(phi))
+    }
+
+    pub(super) fn move_grains(&mut self, grains: &[Sphere]) -> anyhow::Result<()> {
+        let r = self.map.update(grains, REPAINT_TOLERANCE)?;
+        // The nodes whose incoming populations the repaint can change: the changed nodes
+        // and their neighbours, read before anything moves.
+        let region: Vec<usize> = if r.is_empty() { Vec::new() } else { self.region(&r) };
+        let saved: HashMap<usize, Incoming<T>> = region.iter().filter(|&&m| self.is_fluid(m)).map(|&m| (m, self.incoming(m))).collect();
+        self.rebase();
+        if r.is_empty() {
+            // The wetting probes follow the new centres.
+            self.update_phi();
+            return Ok(());
+        }
+        self.repaint(&r, &region, saved);
+        Ok(())
+    }
+
+    fn region(&self, r: &Remap) -> Vec<usize> {
+        let mut set = BTreeSet::new();
+        let changed = r.covered.iter().copied().chain(r.uncovered.iter().map(|u| u.0)).chain(r.reowned.iter().copied());
+        for n in changed {
+            for dz in -1..=1 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        set.insert(self.dims.neighbour(n as usize, [dx, dy, dz]));
+                    }
+                }
+            }
+        }
+        set.into_iter().collect()
+    }
+
+    /// Take the solid map's kinematics; the stored bounce-back terms of every link follow,
+    /// so that each link's incoming population is what it was.
+    fn rebase(&mut self) {
+        if self.kin == self.map.grains {
+            return;
+        }
+        self.kin = self.map.grains.clone();
+        let plane = self.plane_len();
+        let this = &*self;
+        let fresh: Vec<(Vec<T>, Vec<Option<f64>>)> = (0..this.dims.nz)
+            .into_par_iter()
+            .map(|z| {
+                let pl = &this.planes[z];
+                let g = pl.glinks.iter().map(|l| T::of(this.wall_g(z * plane + l.r as usize, l.i as usize, this.link_src::<G>(z, l.r, l.i)))).collect();
+                let h = pl.hlinks.iter().map(|l| this.ratio_h(l.i as usize, this.link_src::<H>(z, l.r, l.i))).collect();
+                (g, h)
+            })
+            .collect();
+        let (gq, hq) = (G::Q * plane, H::Q * plane);
+        self.planes.par_iter_mut().zip(self.g.par_chunks_mut(gq)).zip(self.h.par_chunks_mut(hq)).zip(fresh).for_each(|(((pl, g), h), (fg, fh))| {
+            for (l, new) in pl.glinks.iter_mut().zip(fg) {
+                g[G::OPP[l.i as usize] * plane + l.r as usize] += l.add - new;
+                l.add = new;
+            }
+            for (l, new) in pl.hlinks.iter_mut().zip(fh) {
+                let old = if l.scaled { l.add.f64() } else { 1.0 };
+                let new_ratio = new.unwrap_or(1.0);
+                if old != new_ratio {
+                    let k = H::OPP[l.i as usize] * plane + l.r as usize;
+                    h[k] = T::pop_scale(h[k], T::of(old / new_ratio));
+                }
+                l.scaled = new.is_some();
+                l.add = T::of(new_ratio);
+            }
+        });
+    }
+
+    /// The solid that link (plane z, node r, direction i) of lattice S points into.
+    fn link_src<S: Stencil>(&self, z: usize, r: u32, i: u8) -> usize {
+        let e = S::E[i as usize];
+        self.dims.neighbour(z * self.plane_len() + r as usize, [-e[0], -e[1], -e[2]])
+    }
+
+    /// Apply a repaint: covered nodes leave the books, uncovered nodes are refilled at
+    /// equilibrium with the mean phi and pressure of their fluid neighbours (those not
+    /// uncovered themselves; failing those, of the old fluid in the 5^3 box) and the
+    /// velocity of the grain surface that left them.
+    fn repaint(&mut self, r: &Remap, region: &[usize], mut saved: HashMap<usize, Incoming<T>>) {
+        for &n in &r.covered {
+            if let Some(s) = saved.remove(&(n as usize)) {
+                self.books[0] += s.h[..H::Q].iter().map(|&v| T::unpop(v).f64()).sum::<f64>();
+            }
+        }
+        let fresh: HashSet<u32> = r.uncovered.iter().map(|&(n, _)| n).collect();
+        // phi and rho p* of an old fluid node (None if solid now or uncovered by this repaint).
+        let old = |m: usize| -> Option<(f64, f64)> {
+            if self.map.flags[m] != FLUID || fresh.contains(&(m as u32)) {
+                return None;
+            }
+            Some(match saved.get(&m) {
+                Some(s) => self.phi_and_pressure(s),
+                None => self.phi_and_pressure(&self.incoming(m)),
+            })
+        };
+        let mut fills = Vec::new();
+        for &(n, grain) in &r.uncovered {
+            let n = n as usize;
+            let (mut phi, mut p, mut w) = (0.0, 0.0, 0.0);
+            for i in 1..G::Q {
+                if let Some((ph, pr)) = old(self.dims.neighbour(n, G::E[i])) {
+                    phi += G::W[i] * ph;
+                    p += G::W[i] * pr;
+                    w += G::W[i];
+                }
+            }
+            if w == 0.0 {
+                // A pocket this repaint opened whose stencil neighbours are all new too.
+                // Left at phi = 0 and p = 0 beside wetted solids, such nodes reached 1e13
+                // lu/step in one step (docs/validation.md section 6.6).
+                for (ph, pr) in box_offsets().filter_map(|e| old(self.dims.neighbour(n, e))) {
+                    phi += ph;
+                    p += pr;
+                    w += 1.0;
+                }
+            }
+            let (phi, p) = if w > 0.0 { (phi / w, p / w) } else { (0.0, 0.0) };
+            let pstar = p / self.p.density(phi);
+            let sp = &self.map.grains[grain as usize];
+            let c = self.dims.coords(n);
+            let u = sp.surface_velocity(min_image(self.dims, [c[0] as f64, c[1] as f64, c[2] as f64], sp.centre));
+            fills.push((n, phi, pstar, u));
+        }
+        // The new map: covered nodes hold nothing, uncovered nodes their equilibrium.
+        let changed = r.covered.iter().copied().chain(r.uncovered.iter().map(|u| u.0)).chain(r.reowned.iter().copied());
+        for n in changed {
+            let n = n as usize;
+            self.flags[n] = self.map.flags[n];
+            self.owner[n] = self.map.owner[n];
+        }
+        let plane = self.plane_len();
+        for &n in &r.covered {
+            let n = n as usize;
+            let (z, rr) = (n / plane, n % plane);
+            for i in 0..G::Q {
+                self.g[(z * G::Q + i) * plane + rr] = T::default();
+            }
+            for i in 0..H::Q {
+                self.h[(z * H::Q + i) * plane + rr] = T::Pop::default();
+            }
+        }
+        let (lg, lh) = (crate::lattice::Lattice::new(self.p.lattice_g), crate::lattice::Lattice::new(self.p.lattice_h));
+        for (n, phi, pstar, u) in fills {
+            self.books[1] += phi;
+            let mut s = Incoming { g: [T::default(); QMAX], h: [T::Pop::default(); QMAX] };
+            for i in 0..H::Q {
+                s.h[i] = T::pop(T::of(phi * lh.gamma(i, u)));
+            }
+            for i in 0..G::Q {
+                s.g[i] = T::of(lg.w[i] * pstar + lg.gamma(i, u) - lg.w[i]);
+            }
+            saved.insert(n, s);
+        }
+        for &m in region {
+            if !self.is_fluid(m) {
+                continue;
+            }
+            let s = saved.get(&m).expect("every fluid node of the region was read or refilled");
+            let (g, h) = (s.g, s.h);
+            for i in 0..G::Q {
+                self.push_g(m, i, g[i]);
+            }
+            for i in 0..H::Q {
+                self.push_h(m, i, h[i]);
+            }
+        }
+        let zs: BTreeSet<usize> = region.iter().map(|&m| m / plane).collect();
+        let rebuilt: Vec<(usize, super::Plane<T>)> = zs.into_par_iter().map(|z| (z, self.build_plane(z))).collect();
+        for (z, pl) in rebuilt {
+            self.planes[z] = pl;
+        }
+        self.boundary = self.map.boundary();
+        self.update_phi();
+    }
+}
