@@ -1,14 +1,18 @@
 //! `lbm-server bench`: throughput per grid size and lattice choice, against the roofline.
 //!
 //! Each case is a static drop at density ratio 1000 in a periodic cube (every node is fluid,
-//! so nothing is skipped). MLUPS = nodes x steps / wall time after a warm-up. The roofline
-//! is the measured device copy bandwidth (a large buffer-to-buffer copy, read + write)
-//! divided by the bytes each node moves per step.
+//! so nothing is skipped), or with `packed` the same drop in a packed bed of fixed grains.
+//! MLUPS = fluid nodes x steps / wall time after a warm-up. The roofline is the measured
+//! copy bandwidth (device buffer-to-buffer on the GPU, host memory on the CPU; read +
+//! write) divided by the bytes each node moves per step; on the CPU also the flops each
+//! node costs against the measured peak.
 
 pub mod bridge;
+pub mod host;
 pub mod water;
 
 use crate::gpu::{shared_context, GpuSolver};
+use crate::solver::{make_solver, Backend};
 use crate::grid::{profile, Dims, Setup};
 use crate::lattice::LatticeKind;
 use crate::physics::params::{Collision, LatticeParams, ViscosityBlend};
@@ -25,7 +29,13 @@ pub struct BenchCase {
     pub steps: u64,
     pub seconds: f64,
     pub mlups: f64,
+    pub fluid_nodes: usize,
     pub bytes_per_node_step: u64,
+    /// Floating-point operations per fluid node and step (CPU engine: counted from its
+    /// kernel; None on the GPU).
+    pub flops_per_node_step: Option<u64>,
+    /// Achieved over measured peak flops (CPU engine).
+    pub peak_fraction: Option<f64>,
     /// Achieved bandwidth (bytes per node-step x node updates per second), GB/s.
     pub achieved_gbs: f64,
     /// Achieved over measured copy bandwidth.
@@ -34,8 +44,11 @@ pub struct BenchCase {
 
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchReport {
+    pub backend: String,
+    pub threads: usize,
     pub adapter: String,
     pub copy_bandwidth_gbs: f64,
+    pub peak_gflops: Option<f64>,
     pub cases: Vec<BenchCase>,
 }
 
@@ -96,15 +109,51 @@ pub fn copy_bandwidth_gbs(ctx: &crate::gpu::GpuContext) -> f64 {
     2.0 * size as f64 * reps as f64 / t.elapsed().as_secs_f64() / 1e9
 }
 
-/// Run the benchmark; `steps` per case (after `steps / 5` warm-up steps).
-pub fn run_bench(sizes: &[usize], lattices: &[(LatticeKind, LatticeKind)], steps: u64) -> anyhow::Result<BenchReport> {
-    let ctx = shared_context()?;
-    let bw = copy_bandwidth_gbs(&ctx);
+/// A packed bed of fixed grains (radius `n / 8`, a simple cubic array of 4^3 with every
+/// other grain pushed off-centre) around the drop: porosity ~0.5, for what skipping solid
+/// nodes saves.
+pub fn packed_setup(n: usize, lg: LatticeKind, lh: LatticeKind) -> Setup {
+    use crate::particles::{paint, Sphere};
+    let mut s = drop_setup(n, lg, lh);
+    s.params.contact_angles = vec![40f64.to_radians()];
+    let a = n as f64 / 4.0;
+    let r = 0.55 * a;
+    let mut grains = Vec::new();
+    for k in 0..4 {
+        for j in 0..4 {
+            for i in 0..4 {
+                let shift = if (i + j + k) % 2 == 0 { 0.1 * a } else { -0.1 * a };
+                grains.push(Sphere::new([(i as f64 + 0.5) * a + shift, (j as f64 + 0.5) * a, (k as f64 + 0.5) * a - shift], r, 0));
+            }
+        }
+    }
+    paint(&mut s, &grains);
+    s
+}
+
+/// Run the benchmark on `backend`; `steps` per case (after `steps / 5` warm-up steps).
+pub fn run_bench(sizes: &[usize], lattices: &[(LatticeKind, LatticeKind)], steps: u64, backend: Backend, packed: bool) -> anyhow::Result<BenchReport> {
+    let backend = backend.resolve().0;
+    let gpu = backend == Backend::Gpu;
+    let (adapter, bw, peak) = if gpu {
+        let ctx = shared_context()?;
+        (format!("{}", ctx.report), copy_bandwidth_gbs(&ctx), None)
+    } else {
+        ("host CPU".to_string(), host::copy_bandwidth_gbs(), Some(host::peak_gflops()))
+    };
     let mut cases = Vec::new();
+    let mut name = String::new();
     for &(lg, lh) in lattices {
         for &n in sizes {
-            let setup = drop_setup(n, lg, lh);
-            let mut s = GpuSolver::new(ctx.clone(), &setup)?;
+            let setup = if packed { packed_setup(n, lg, lh) } else { drop_setup(n, lg, lh) };
+            let (mut s, bpn): (Box<dyn Solver>, u64) = if gpu {
+                let s = GpuSolver::new(shared_context()?, &setup)?;
+                let b = s.memory_plan().bytes_per_node_step();
+                (Box::new(s), b)
+            } else {
+                (make_solver(&setup, backend)?, crate::cpu::traffic_per_node_step(&setup.params, backend))
+            };
+            name = s.backend();
             s.advance((steps / 5).max(2))?;
             let t = Instant::now();
             s.advance(steps)?;
@@ -112,9 +161,10 @@ pub fn run_bench(sizes: &[usize], lattices: &[(LatticeKind, LatticeKind)], steps
             let d = s.diagnostics()?;
             anyhow::ensure!(d.nonfinite == 0, "bench case {n}^3 {lg:?}/{lh:?} went non-finite");
             let nodes = setup.dims.count();
-            let mlups = nodes as f64 * steps as f64 / seconds / 1e6;
-            let bpn = s.memory_plan().bytes_per_node_step();
+            let fluid = setup.fluid_count();
+            let mlups = fluid as f64 * steps as f64 / seconds / 1e6;
             let achieved = mlups * 1e6 * bpn as f64 / 1e9;
+            let flops = (!gpu).then(|| crate::cpu::flops_per_node_step(&setup.params));
             cases.push(BenchCase {
                 n,
                 nodes,
@@ -123,32 +173,49 @@ pub fn run_bench(sizes: &[usize], lattices: &[(LatticeKind, LatticeKind)], steps
                 steps,
                 seconds,
                 mlups,
+                fluid_nodes: fluid,
                 bytes_per_node_step: bpn,
+                flops_per_node_step: flops,
+                peak_fraction: flops.zip(peak).map(|(f, p)| mlups * 1e6 * f as f64 / 1e9 / p),
                 achieved_gbs: achieved,
                 roofline_fraction: achieved / bw,
             });
         }
     }
-    Ok(BenchReport { adapter: format!("{}", ctx.report), copy_bandwidth_gbs: bw, cases })
+    Ok(BenchReport { backend: name, threads: rayon::current_num_threads(), adapter, copy_bandwidth_gbs: bw, peak_gflops: peak, cases })
 }
 
 impl std::fmt::Display for BenchReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "adapter: {}", self.adapter)?;
-        writeln!(f, "measured copy bandwidth: {:.1} GB/s", self.copy_bandwidth_gbs)?;
-        writeln!(f, "{:>6} {:>11} {:>7} {:>6} {:>8} {:>9} {:>10} {:>9}", "grid", "nodes", "g", "h", "steps", "MLUPS", "B/node", "roofline")?;
+        writeln!(f, "backend: {} ({} threads), {}", self.backend, self.threads, self.adapter)?;
+        write!(f, "measured copy bandwidth: {:.1} GB/s", self.copy_bandwidth_gbs)?;
+        match self.peak_gflops {
+            Some(p) => writeln!(f, ", peak {p:.0} GFLOP/s (f32 FMA)")?,
+            None => writeln!(f)?,
+        }
+        writeln!(
+            f,
+            "{:>6} {:>11} {:>7} {:>6} {:>8} {:>9} {:>10} {:>9} {:>10} {:>7}",
+            "grid", "fluid", "g", "h", "steps", "MLUPS", "B/node", "roofline", "flop/node", "peak"
+        )?;
         for c in &self.cases {
+            let (fl, pk) = match (c.flops_per_node_step, c.peak_fraction) {
+                (Some(x), Some(p)) => (x.to_string(), format!("{:.1}%", 100.0 * p)),
+                _ => ("-".to_string(), "-".to_string()),
+            };
             writeln!(
                 f,
-                "{:>5}^3 {:>11} {:>7} {:>6} {:>8} {:>9.2} {:>10} {:>8.1}%",
+                "{:>5}^3 {:>11} {:>7} {:>6} {:>8} {:>9.2} {:>10} {:>8.1}% {:>10} {:>7}",
                 c.n,
-                c.nodes,
+                c.fluid_nodes,
                 c.lattice_g.name(),
                 c.lattice_h.name(),
                 c.steps,
                 c.mlups,
                 c.bytes_per_node_step,
-                100.0 * c.roofline_fraction
+                100.0 * c.roofline_fraction,
+                fl,
+                pk
             )?;
         }
         Ok(())

@@ -27,6 +27,13 @@ pub struct Args {
     /// --sizes grids (the drying-wetting run's extra work).
     #[arg(long)]
     pub water: bool,
+    /// Throughput in a packed bed of fixed grains (porosity ~0.5) instead of the all-fluid
+    /// box: MLUPS counts fluid nodes, so the two compare what skipping solids saves.
+    #[arg(long)]
+    pub packed: bool,
+    /// Which engine (default: $LBM_BACKEND, else auto).
+    #[arg(long, value_enum)]
+    pub backend: Option<lbm_server::solver::Backend>,
 }
 
 fn parse_kind(s: &str) -> anyhow::Result<LatticeKind> {
@@ -42,7 +49,7 @@ fn parse_kind(s: &str) -> anyhow::Result<LatticeKind> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     if !args.bridge.is_empty() {
         anyhow::ensure!(args.bridge.iter().all(|&r| (4.0..=64.0).contains(&r)), "--bridge: radii must be 4 to 64 lu");
-        let backend = lbm_server::solver::Backend::from_env();
+        let backend = args.backend.unwrap_or_else(lbm_server::solver::Backend::from_env);
         let rows = lbm_server::bench::bridge::resolution_table(&args.bridge, backend)?;
         let cost = lbm_server::bench::bridge::load_cost_per_grain(*args.bridge.last().unwrap_or(&16.0), backend, 10)?;
         if args.json {
@@ -53,8 +60,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    let ctx = lbm_server::gpu::shared_context()?;
+    let backend = args.backend.unwrap_or_else(lbm_server::solver::Backend::from_env);
     if args.water {
+        let ctx = lbm_server::gpu::shared_context()?;
         let sizes = if args.sizes.is_empty() { vec![32, 48, 64] } else { args.sizes.clone() };
         anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
         let rows = lbm_server::bench::water::water_cost(&sizes, args.steps)?;
@@ -68,7 +76,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let sizes = if !args.sizes.is_empty() {
         args.sizes.clone()
-    } else if ctx.report.device_type == "Cpu" {
+    } else if backend.resolve().0 != lbm_server::solver::Backend::Gpu || lbm_server::gpu::shared_context()?.report.device_type == "Cpu" {
         vec![32, 64, 96]
     } else {
         vec![64, 128, 256]
@@ -84,7 +92,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         pairs.push((parse_kind(g)?, parse_kind(h)?));
     }
     anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
-    let report = lbm_server::bench::run_bench(&sizes, &pairs, args.steps)?;
+    let report = lbm_server::bench::run_bench(&sizes, &pairs, args.steps, backend, args.packed)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

@@ -20,6 +20,9 @@ pub struct Span {
     /// Plane-local index y * nx + x of the first node.
     pub r0: u32,
     pub len: u32,
+    /// Directions (bit i) with at least one link, of g and of h.
+    pub gmask: u32,
+    pub hmask: u32,
     /// Ranges into the plane's g and h link lists.
     pub gl: [u32; 2],
     pub hl: [u32; 2],
@@ -79,9 +82,34 @@ impl<T: Real> Coeffs<T> {
     }
 }
 
-/// Read-only state of the step: the populations being pulled (plane-major structure of
-/// arrays: direction i of node (x, y, z) at ((z Q + i) ny + y) nx + x), phi with its ghosts,
-/// the model constants.
+/// Offset of direction i of plane-local node r = y nx + x in its plane's block of a
+/// distribution with q directions: row-major structure of arrays with one ghost column at
+/// each end of every row, direction i of node (x, y, z) at ((z ny + y) q + i)(nx + 2) + x + 1.
+/// A span's populations are q runs of a few blocks, a plane's block is contiguous (one
+/// rayon task each), and the ghosts (copies of the row's other end, `refresh_ghosts`) let
+/// every pull along x be a plain slice of its source row.
+#[inline(always)]
+pub fn local(q: usize, i: usize, r: usize, nx: usize) -> usize {
+    (r / nx * q + i) * (nx + 2) + r % nx + 1
+}
+
+/// Length of one plane's block of a distribution with q directions.
+pub fn block(q: usize, nx: usize, ny: usize) -> usize {
+    q * ny * (nx + 2)
+}
+
+/// Copy each row's ends into its ghost columns (after the stored populations were changed
+/// anywhere but in `collide`, which keeps them itself).
+pub fn refresh_ghosts<X: Copy + Send + Sync>(v: &mut [X], nx: usize) {
+    use rayon::prelude::*;
+    v.par_chunks_mut(nx + 2).for_each(|row| {
+        row[0] = row[nx];
+        row[nx + 1] = row[1];
+    });
+}
+
+/// Read-only state of the step: the populations being pulled (`local` layout, plane z at
+/// z q nx ny), phi with its ghosts, the model constants.
 pub struct Ctx<'a, T: Real> {
     pub nx: usize,
     pub ny: usize,
@@ -190,36 +218,77 @@ pub fn wrap(c: usize, d: i32, len: usize) -> usize {
     (c as isize + d as isize).rem_euclid(len as isize) as usize
 }
 
-/// The populations of lattice S that a span's nodes pull from their upstream neighbours
-/// (direction i at i * CHUNK); links into solids are fixed up afterwards.
+/// The populations of lattice S that a span's nodes pull, direction by direction: a slice
+/// of the upstream row itself, or, for directions with links into solids (`mask`), a copy
+/// in `out` (direction i at i * CHUNK) that `fix` bounces back at those links.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn pull_rows<X: Copy, S: Stencil>(nx: usize, ny: usize, nz: usize, src: &[X], z: usize, y: usize, x0: usize, len: usize, out: &mut [X]) {
-    let plane = nx * ny;
-    for i in 0..S::Q {
+fn incoming<'a, X: Copy, S: Stencil>(
+    (nx, ny, nz): (usize, usize, usize),
+    src: &'a [X],
+    (z, y, x0, len): (usize, usize, usize, usize),
+    mask: u32,
+    out: &'a mut [X],
+    fix: impl FnOnce(&mut [X]),
+) -> [&'a [X]; QMAX] {
+    let blk = block(S::Q, nx, ny);
+    let start = |i: usize| {
         let e = S::E[i];
         let (ys, zs) = (wrap(y, -e[1], ny), wrap(z, -e[2], nz));
-        let base = (zs * S::Q + i) * plane + ys * nx;
-        copy_wrapped(&mut out[i * CHUNK..i * CHUNK + len], &src[base..base + nx], x0 as isize - e[0] as isize);
+        (zs * blk + (ys * S::Q + i) * (nx + 2) + x0 + 1) as isize - e[0] as isize
+    };
+    if mask != 0 {
+        for i in 0..S::Q {
+            if mask & (1 << i) != 0 {
+                let o = start(i) as usize;
+                out[i * CHUNK..i * CHUNK + len].copy_from_slice(&src[o..o + len]);
+            }
+        }
+        fix(out);
     }
+    let out: &'a [X] = out;
+    let mut v: [&'a [X]; QMAX] = [&[]; QMAX];
+    for (i, slot) in v.iter_mut().enumerate().take(S::Q) {
+        *slot = if mask & (1 << i) != 0 {
+            &out[i * CHUNK..i * CHUNK + len]
+        } else {
+            let o = start(i) as usize;
+            &src[o..o + len]
+        };
+    }
+    v
 }
 
 /// Half-way bounce-back of h at the span's links (moving grains: times (1 + x) / (1 - x)).
+/// `h` is the plane's block.
 #[inline(always)]
-fn bounce_h<T: Real, H: Stencil>(h: &[T::Pop], z: usize, plane: usize, r0: usize, links: &[Link<T>], out: &mut [T::Pop]) {
+fn bounce_h<T: Real, H: Stencil>(h: &[T::Pop], nx: usize, r0: usize, links: &[Link<T>], out: &mut [T::Pop]) {
     for l in links {
         let i = l.i as usize;
-        let v = h[(z * H::Q + H::OPP[i]) * plane + l.r as usize];
+        let v = h[local(H::Q, H::OPP[i], l.r as usize, nx)];
         out[i * CHUNK + (l.r as usize - r0)] = if l.scaled { T::pop_scale(v, l.add) } else { v };
     }
 }
 
 /// Half-way bounce-back of g at the span's links (moving grains: plus 2 w_i e_i.u_w / cs2).
 #[inline(always)]
-fn bounce_g<T: Real, G: Stencil>(g: &[T], z: usize, plane: usize, r0: usize, links: &[Link<T>], out: &mut [T]) {
+fn bounce_g<T: Real, G: Stencil>(g: &[T], nx: usize, r0: usize, links: &[Link<T>], out: &mut [T]) {
     for l in links {
         let i = l.i as usize;
-        out[i * CHUNK + (l.r as usize - r0)] = g[(z * G::Q + G::OPP[i]) * plane + l.r as usize] + l.add;
+        out[i * CHUNK + (l.r as usize - r0)] = g[local(G::Q, G::OPP[i], l.r as usize, nx)] + l.add;
+    }
+}
+
+/// Keep the ghost columns of `row` (one direction's row block, ghosts included) after a
+/// span [x0, x0 + len) of it was written.
+#[inline(always)]
+fn ghosts<X: Copy>(row: &mut [X], x0: usize, len: usize) {
+    let nx = row.len() - 2;
+    if x0 == 0 {
+        row[nx + 1] = row[1];
+    }
+    if x0 + len == nx {
+        row[0] = row[nx];
     }
 }
 
@@ -230,12 +299,13 @@ pub fn phase<T: Real, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Span, hlinks: &[L
     let nx = ctx.nx;
     let (r0, len) = (sp.r0 as usize, sp.len as usize);
     let (y, x0) = (r0 / nx, r0 % nx);
-    pull_rows::<T::Pop, H>(nx, ctx.ny, ctx.nz, ctx.h, z, y, x0, len, &mut sc.h);
-    bounce_h::<T, H>(ctx.h, z, nx * ctx.ny, r0, &hlinks[sp.gl_h()], &mut sc.h);
+    let hb = block(H::Q, nx, ctx.ny);
+    let hown = &ctx.h[z * hb..(z + 1) * hb];
+    let hin = incoming::<T::Pop, H>((nx, ctx.ny, ctx.nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T, H>(hown, nx, r0, &hlinks[sp.gl_h()], o));
     let sum = &mut sc.hsum[..len];
-    sum.copy_from_slice(&sc.h[..len]);
-    for i in 1..H::Q {
-        let hi = &sc.h[i * CHUNK..i * CHUNK + len];
+    sum.copy_from_slice(hin[0]);
+    for hi in hin.iter().take(H::Q).skip(1) {
+        let hi = &hi[..len];
         for x in 0..len {
             sum[x] = T::pop_add(sum[x], hi[x]);
         }
@@ -288,8 +358,9 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     let cs2 = G::CS2;
     let (zero, half, one) = (T::default(), t(0.5), t(1.0));
 
-    pull_rows::<T, G>(nx, ny, nz, ctx.g, z, y, x0, len, &mut sc.g);
-    bounce_g::<T, G>(ctx.g, z, plane, r0, &glinks[sp.gl_g()], &mut sc.g);
+    let gb = block(G::Q, nx, ny);
+    let gown = &ctx.g[z * gb..(z + 1) * gb];
+    let gs = incoming::<T, G>((nx, ny, nz), ctx.g, (z, y, x0, len), sp.gmask, &mut sc.g, |o| bounce_g::<T, G>(gown, nx, r0, &glinks[sp.gl_g()], o));
 
     // phi of the 3 x 3 rows around this one, with one node of halo on each side.
     const H2: usize = CHUNK + 2;
@@ -301,7 +372,6 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
         }
     }
     let v = &mut *sc.v;
-    let gs = &sc.g;
     let phi = &mut v.phi[..len];
     phi.copy_from_slice(&sc.halo[4 * H2 + 1..4 * H2 + 1 + len]);
     let phi = &*phi;
@@ -343,7 +413,7 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     jz.fill(zero);
     for i in 0..G::Q {
         let e = G::E[i];
-        let gi = &gs[i * CHUNK..i * CHUNK + len];
+        let gi = &gs[i][..len];
         let (ex, ey, ez) = (t(e[0] as f64), t(e[1] as f64), t(e[2] as f64));
         for x in 0..len {
             ps[x] += gi[x];
@@ -411,7 +481,7 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     }
     for i in 0..G::Q {
         let e = G::E[i];
-        let gi = &gs[i * CHUNK..i * CHUNK + len];
+        let gi = &gs[i][..len];
         let w = t(G::W[i]);
         let (exx, eyy, ezz) = (t((e[0] * e[0]) as f64), t((e[1] * e[1]) as f64), t((e[2] * e[2]) as f64));
         let (exy, exz, eyz) = (t((e[0] * e[1]) as f64), t((e[0] * e[2]) as f64), t((e[1] * e[2]) as f64));
@@ -451,7 +521,7 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     // Hydrodynamics: g_eq = w p* + Gamma(u) - w, forcing w (e.F) / (rho cs2) with the
     // factor (1 - w/2) of the odd-moment rate.
     for i in 0..G::Q {
-        let gi = &gs[i * CHUNK..i * CHUNK + len];
+        let gi = &gs[i][..len];
         let ni = &mut sc.neq[i * CHUNK..i * CHUNK + len];
         let w = t(G::W[i]);
         for x in 0..len {
@@ -475,10 +545,12 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     let neq = &sc.neq;
     for i in 0..G::Q {
         let e = G::E[i];
-        let gi = &gs[i * CHUNK..i * CHUNK + len];
+        let gi = &gs[i][..len];
         let ni = &neq[i * CHUNK..i * CHUNK + len];
         let no = &neq[G::OPP[i] * CHUNK..G::OPP[i] * CHUNK + len];
-        let dst = &mut post_g[i * plane + r0..i * plane + r0 + len];
+        let row = local(G::Q, i, y * nx, nx) - 1;
+        let row = &mut post_g[row..row + nx + 2];
+        let dst = &mut row[x0 + 1..x0 + 1 + len];
         let (wx, wy, wz) = (t(G::W[i] * e[0] as f64 / cs2), t(G::W[i] * e[1] as f64 / cs2), t(G::W[i] * e[2] as f64 / cs2));
         for x in 0..len {
             let fi = (wx * fx[x] + wy * fy[x] + wz * fz[x]) * irho[x];
@@ -486,13 +558,15 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
             let anti = half * (ni[x] - no[x]);
             dst[x] = gi[x] - omp[x] * sym - omm[x] * anti + (one - half * omm[x]) * fi;
         }
+        ghosts(row, x0, len);
     }
 
     // Conservative Allen-Cahn: h_eq = phi Gamma(u), sharpening w (e.n) 4 phi (1 - phi) / W
     // along n = grad phi / |grad phi|. The moving directions are rounded to storage and
     // the rest population takes the remainder, so the node conserves its phi exactly.
-    pull_rows::<T::Pop, H>(nx, ny, nz, ctx.h, z, y, x0, len, &mut sc.h);
-    bounce_h::<T, H>(ctx.h, z, plane, r0, &hlinks[sp.gl_h()], &mut sc.h);
+    let hb = block(H::Q, nx, ny);
+    let hown = &ctx.h[z * hb..(z + 1) * hb];
+    let hin = incoming::<T::Pop, H>((nx, ny, nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T, H>(hown, nx, r0, &hlinks[sp.gl_h()], o));
     let (nrx, nry, nrz, lam) = (&mut v.pzz[..len], &mut v.pxy[..len], &mut v.pxz[..len], &mut v.pyz[..len]);
     let eps = t(1e-9);
     for x in 0..len {
@@ -505,15 +579,17 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     }
     let hsum = &mut sc.hsum[..len];
     let moved = &mut sc.moved[..len];
-    hsum.copy_from_slice(&sc.h[..len]);
+    hsum.copy_from_slice(hin[0]);
     moved.fill(T::Pop::default());
     let om = c.omega_phi;
     let srcf = one - half * om;
     let ch = H::CS2;
     for i in 1..H::Q {
         let e = H::E[i];
-        let hi = &sc.h[i * CHUNK..i * CHUNK + len];
-        let dst = &mut post_h[i * plane + r0..i * plane + r0 + len];
+        let hi = &hin[i][..len];
+        let row = local(H::Q, i, y * nx, nx) - 1;
+        let row = &mut post_h[row..row + nx + 2];
+        let dst = &mut row[x0 + 1..x0 + 1 + len];
         let w = t(H::W[i]);
         let (ex, ey, ez) = (t(e[0] as f64), t(e[1] as f64), t(e[2] as f64));
         for x in 0..len {
@@ -532,9 +608,13 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
             moved[x] = T::pop_add(moved[x], raw);
             dst[x] = raw;
         }
+        ghosts(row, x0, len);
     }
-    let dst = &mut post_h[r0..r0 + len];
+    let row = local(H::Q, 0, y * nx, nx) - 1;
+    let row = &mut post_h[row..row + nx + 2];
+    let dst = &mut row[x0 + 1..x0 + 1 + len];
     for x in 0..len {
         dst[x] = T::pop_sub(hsum[x], moved[x]);
     }
+    ghosts(row, x0, len);
 }

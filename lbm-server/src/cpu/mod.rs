@@ -119,6 +119,25 @@ pub fn bytes_per_node(params: &LatticeParams, t_bytes: u64, pop_bytes: u64) -> u
     2 * qg * t_bytes + 2 * qh * pop_bytes + t_bytes + 8
 }
 
+/// Bytes one fluid node moves per step in memory: both distributions read and written
+/// once by the collision (pull) and h read again by the phase pass, phi written and read,
+/// its flag read.
+pub fn traffic_per_node_step(params: &LatticeParams, backend: crate::solver::Backend) -> u64 {
+    let (qg, qh) = (Lattice::new(params.lattice_g).q() as u64, Lattice::new(params.lattice_h).q() as u64);
+    let t = if backend == crate::solver::Backend::Reference { 8 } else { 4 };
+    2 * (qg + qh) * t + qh * t + 2 * t + 4
+}
+
+/// Floating-point operations per fluid node and step, counted from kernel.rs (an FMA counts
+/// as two): gradient and Laplacian 9 per neighbour, moments 7 per direction, the
+/// non-equilibrium second moment 24 per direction, the non-equilibrium again 14 and the
+/// post-collision 14 per direction; 60 per node for density, tau, mu, forces and
+/// velocities; the phase field 24 per moving direction plus 12.
+pub fn flops_per_node_step(params: &LatticeParams) -> u64 {
+    let (qg, qh) = (Lattice::new(params.lattice_g).q() as u64, Lattice::new(params.lattice_h).q() as u64);
+    9 * (qg - 1) + (7 + 24 + 14 + 14) * qg + 60 + 24 * (qh - 1) + 12
+}
+
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
@@ -148,10 +167,10 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             boundary: map.boundary(),
             map,
             planes: Vec::new(),
-            g: vec![T::default(); G::Q * n],
-            g2: vec![T::default(); G::Q * n],
-            h: vec![T::Pop::default(); H::Q * n],
-            h2: vec![T::Pop::default(); H::Q * n],
+            g: Vec::new(),
+            g2: vec![T::default(); dims.nz * kernel::block(G::Q, dims.nx, dims.ny)],
+            h: Vec::new(),
+            h2: vec![T::Pop::default(); dims.nz * kernel::block(H::Q, dims.nx, dims.ny)],
             phi: (0..n).map(|k| if setup.flags[k] == FLUID { T::of(setup.phi[k]) } else { T::default() }).collect(),
             books: [0.0; 3],
             step: 0,
@@ -166,8 +185,15 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let s0h = |k: usize, i: usize| T::pop(T::of(setup.phi[k] * lh.gamma(i, setup.velocity[k])));
         s.g = s.unstream_all(&s0g);
         s.h = s.unstream_all_h(&s0h);
+        s.refresh_ghosts();
         s.update_phi();
         s
+    }
+
+    /// After any change of the stored populations outside the collision.
+    fn refresh_ghosts(&mut self) {
+        kernel::refresh_ghosts(&mut self.g, self.dims.nx);
+        kernel::refresh_ghosts(&mut self.h, self.dims.nx);
     }
 
     fn plane_len(&self) -> usize {
@@ -178,7 +204,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     #[inline]
     fn slot(&self, q: usize, i: usize, n: usize) -> usize {
         let p = self.plane_len();
-        (n / p * q + i) * p + n % p
+        n / p * kernel::block(q, self.dims.nx, self.dims.ny) + kernel::local(q, i, n % p, self.dims.nx)
     }
 
     fn is_fluid(&self, n: usize) -> bool {
@@ -268,9 +294,9 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
 
     /// A whole g array holding incoming populations `s(node, direction)` (setup).
     fn unstream_all(&self, s: &(dyn Fn(usize, usize) -> T + Sync)) -> Vec<T> {
-        let plane = self.plane_len();
-        let mut out = vec![T::default(); G::Q * self.dims.count()];
-        out.par_chunks_mut(G::Q * plane).enumerate().for_each(|(z, chunk)| {
+        let (plane, nx) = (self.plane_len(), self.dims.nx);
+        let mut out = vec![T::default(); self.dims.nz * kernel::block(G::Q, nx, self.dims.ny)];
+        out.par_chunks_mut(kernel::block(G::Q, nx, self.dims.ny)).enumerate().for_each(|(z, chunk)| {
             for j in 0..G::Q {
                 for r in 0..plane {
                     let p = z * plane + r;
@@ -283,7 +309,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                         let src = self.dims.neighbour(p, G::E[j]);
                         v -= T::of(self.wall_g(p, i, src));
                     }
-                    chunk[j * plane + r] = v;
+                    chunk[kernel::local(G::Q, j, r, nx)] = v;
                 }
             }
         });
@@ -291,9 +317,9 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     }
 
     fn unstream_all_h(&self, s: &(dyn Fn(usize, usize) -> T::Pop + Sync)) -> Vec<T::Pop> {
-        let plane = self.plane_len();
-        let mut out = vec![T::Pop::default(); H::Q * self.dims.count()];
-        out.par_chunks_mut(H::Q * plane).enumerate().for_each(|(z, chunk)| {
+        let (plane, nx) = (self.plane_len(), self.dims.nx);
+        let mut out = vec![T::Pop::default(); self.dims.nz * kernel::block(H::Q, nx, self.dims.ny)];
+        out.par_chunks_mut(kernel::block(H::Q, nx, self.dims.ny)).enumerate().for_each(|(z, chunk)| {
             for j in 0..H::Q {
                 for r in 0..plane {
                     let p = z * plane + r;
@@ -308,7 +334,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                             v = T::pop_scale(v, T::of(1.0 / ratio));
                         }
                     }
-                    chunk[j * plane + r] = v;
+                    chunk[kernel::local(H::Q, j, r, nx)] = v;
                 }
             }
         });
@@ -348,9 +374,12 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                         }
                     }
                 }
+                let mask = |l: &[Link<T>]| l.iter().fold(0u32, |m, l| m | 1 << l.i);
                 pl.spans.push(Span {
                     r0: (n0 - z * nx * ny) as u32,
                     len: len as u32,
+                    gmask: mask(&pl.glinks[gl0 as usize..]),
+                    hmask: mask(&pl.hlinks[hl0 as usize..]),
                     gl: [gl0, pl.glinks.len() as u32],
                     hl: [hl0, pl.hlinks.len() as u32],
                 });
@@ -390,10 +419,9 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     /// One time step: collision and streaming, then phi and the wetting ghosts.
     fn step_once(&mut self) {
         let (nx, ny, nz) = (self.dims.nx, self.dims.ny, self.dims.nz);
-        let plane = nx * ny;
         let ctx = Ctx { nx, ny, nz, g: &self.g, h: &self.h, phi: &self.phi, c: &self.c };
         let planes = &self.planes;
-        self.g2.par_chunks_mut(G::Q * plane).zip(self.h2.par_chunks_mut(H::Q * plane)).enumerate().for_each_init(
+        self.g2.par_chunks_mut(kernel::block(G::Q, nx, ny)).zip(self.h2.par_chunks_mut(kernel::block(H::Q, nx, ny))).enumerate().for_each_init(
             Scratch::<T>::default,
             |sc, (z, (bg, bh))| {
                 let pl = &planes[z];
@@ -609,9 +637,9 @@ impl<T: Real, G: Stencil, H: Stencil> Solver for Engine<T, G, H> {
             })
             .collect();
         let added: f64 = per.iter().map(|x| x.2).sum();
-        let (dims, flags) = (self.dims, &self.flags);
+        let (dims, flags, nx) = (self.dims, &self.flags, self.dims.nx);
         let fluid = |m: usize| flags[m] == FLUID;
-        self.g.par_chunks_mut(G::Q * plane).enumerate().for_each(|(z, chunk)| {
+        self.g.par_chunks_mut(kernel::block(G::Q, nx, dims.ny)).enumerate().for_each(|(z, chunk)| {
             for j in 0..G::Q {
                 let w = T::of(G::W[j]);
                 for r in 0..plane {
@@ -621,18 +649,20 @@ impl<T: Real, G: Stencil, H: Stencil> Solver for Engine<T, G, H> {
                     }
                     let t = dims.neighbour(p, G::E[j]);
                     let reader = if fluid(t) { t } else { p };
-                    chunk[j * plane + r] += w * per[reader].1;
+                    chunk[kernel::local(G::Q, j, r, nx)] += w * per[reader].1;
                 }
             }
         });
-        self.h.par_chunks_mut(H::Q * plane).enumerate().for_each(|(z, chunk)| {
+        self.h.par_chunks_mut(kernel::block(H::Q, nx, dims.ny)).enumerate().for_each(|(z, chunk)| {
             for r in 0..plane {
                 let p = z * plane + r;
                 if fluid(p) {
-                    chunk[r] = T::pop_add(chunk[r], per[p].0);
+                    let k = kernel::local(H::Q, 0, r, nx);
+                    chunk[k] = T::pop_add(chunk[k], per[p].0);
                 }
             }
         });
+        self.refresh_ghosts();
         self.update_phi();
         self.books[2] += added;
         Ok(added)
@@ -663,6 +693,7 @@ impl<T: Real, G: Stencil, H: Stencil> Solver for Engine<T, G, H> {
         // The stored bounce-back terms are those of the checkpoint's kinematics.
         self.kin = self.map.grains.clone();
         self.planes = (0..self.dims.nz).into_par_iter().map(|z| self.build_plane(z)).collect();
+        self.refresh_ghosts();
         self.update_phi();
         Ok(())
     }

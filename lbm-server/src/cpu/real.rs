@@ -142,8 +142,10 @@ impl Real for f32 {
     /// Ties to even, as WGSL's round() on the GPU.
     #[inline(always)]
     fn pop(x: Self) -> i32 {
-        let c = H_CLAMP as f32;
-        (x.maxv(-c).minv(c) * H_SCALE as f32).round_ties_even() as i32
+        // Clamp after scaling with max/min: the compiler then knows the value fits an i32
+        // and converts eight at a time (a saturating `as` on an unknown range is scalar).
+        let c = (H_CLAMP * H_SCALE) as f32;
+        (x * H_SCALE as f32).round_ties_even().max(-c).min(c) as i32
     }
     #[inline(always)]
     fn unpop(p: i32) -> Self {

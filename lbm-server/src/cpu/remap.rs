@@ -13,7 +13,7 @@
 
 use super::real::Real;
 use super::stencil::{Stencil, QMAX};
-use super::Engine;
+use super::{kernel, Engine};
 use crate::grid::FLUID;
 use crate::particles::solid_map::REPAINT_TOLERANCE;
 use crate::particles::{min_image, Remap, Sphere};
@@ -100,23 +100,25 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                 (g, h)
             })
             .collect();
-        let (gq, hq) = (G::Q * plane, H::Q * plane);
+        let nx = self.dims.nx;
+        let (gq, hq) = (kernel::block(G::Q, nx, self.dims.ny), kernel::block(H::Q, nx, self.dims.ny));
         self.planes.par_iter_mut().zip(self.g.par_chunks_mut(gq)).zip(self.h.par_chunks_mut(hq)).zip(fresh).for_each(|(((pl, g), h), (fg, fh))| {
             for (l, new) in pl.glinks.iter_mut().zip(fg) {
-                g[G::OPP[l.i as usize] * plane + l.r as usize] += l.add - new;
+                g[kernel::local(G::Q, G::OPP[l.i as usize], l.r as usize, nx)] += l.add - new;
                 l.add = new;
             }
             for (l, new) in pl.hlinks.iter_mut().zip(fh) {
                 let old = if l.scaled { l.add.f64() } else { 1.0 };
                 let new_ratio = new.unwrap_or(1.0);
                 if old != new_ratio {
-                    let k = H::OPP[l.i as usize] * plane + l.r as usize;
+                    let k = kernel::local(H::Q, H::OPP[l.i as usize], l.r as usize, nx);
                     h[k] = T::pop_scale(h[k], T::of(old / new_ratio));
                 }
                 l.scaled = new.is_some();
                 l.add = T::of(new_ratio);
             }
         });
+        self.refresh_ghosts();
     }
 
     /// The solid that link (plane z, node r, direction i) of lattice S points into.
@@ -184,12 +186,13 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let plane = self.plane_len();
         for &n in &r.covered {
             let n = n as usize;
-            let (z, rr) = (n / plane, n % plane);
             for i in 0..G::Q {
-                self.g[(z * G::Q + i) * plane + rr] = T::default();
+                let k = self.slot(G::Q, i, n);
+                self.g[k] = T::default();
             }
             for i in 0..H::Q {
-                self.h[(z * H::Q + i) * plane + rr] = T::Pop::default();
+                let k = self.slot(H::Q, i, n);
+                self.h[k] = T::Pop::default();
             }
         }
         let (lg, lh) = (crate::lattice::Lattice::new(self.p.lattice_g), crate::lattice::Lattice::new(self.p.lattice_h));
@@ -217,6 +220,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                 self.push_h(m, i, h[i]);
             }
         }
+        self.refresh_ghosts();
         let zs: BTreeSet<usize> = region.iter().map(|&m| m / plane).collect();
         let rebuilt: Vec<(usize, super::Plane<T>)> = zs.into_par_iter().map(|z| (z, self.build_plane(z))).collect();
         for (z, pl) in rebuilt {
