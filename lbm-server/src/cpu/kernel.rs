@@ -152,7 +152,6 @@ struct Vars<T> {
 pub struct Scratch<T: Real> {
     g: Vec<T>,
     h: Vec<T::Pop>,
-    neq: Vec<T>,
     halo: Vec<T>,
     v: Box<Vars<T>>,
     hsum: Vec<T::Pop>,
@@ -165,7 +164,6 @@ impl<T: Real> Default for Scratch<T> {
         Scratch {
             g: vec![T::default(); QMAX * CHUNK],
             h: vec![T::Pop::default(); QMAX * CHUNK],
-            neq: vec![T::default(); QMAX * CHUNK],
             halo: vec![T::default(); 9 * (CHUNK + 2)],
             v: Box::new(Vars {
                 phi: z,
@@ -336,16 +334,6 @@ pub enum Out<'a, T: Real> {
     Macro(&'a mut dyn FnMut(usize, T, T, [T; 3])),
 }
 
-/// g_eq - w p* = Gamma_i(u) - w_i, written without the cancelling 1.
-#[inline(always)]
-fn geq_shift<T: Real, G: Stencil>(i: usize, ux: T, uy: T, uz: T) -> T {
-    let t = T::of;
-    let e = G::E[i];
-    let eu = t(e[0] as f64) * ux + t(e[1] as f64) * uy + t(e[2] as f64) * uz;
-    let uu = ux * ux + uy * uy + uz * uz;
-    t(G::W[i]) * (eu * t(1.0 / G::CS2) + eu * eu * t(0.5 / (G::CS2 * G::CS2)) - uu * t(0.5 / G::CS2))
-}
-
 /// The update of one span; see the module comment and docs/model.md.
 #[allow(clippy::too_many_arguments)]
 pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Span, glinks: &[Link<T>], hlinks: &[Link<T>], sc: &mut Scratch<T>, out: Out<T>) {
@@ -376,25 +364,24 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     phi.copy_from_slice(&sc.halo[4 * H2 + 1..4 * H2 + 1 + len]);
     let phi = &*phi;
 
+    // Directions come in pairs (i, i + 1) of opposites after the rest direction
+    // (stencil.rs), so every sum below takes a pair at a time: e_i = -e_(i+1) halves the
+    // work of the odd and even parts.
+    debug_assert!((1..G::Q).step_by(2).all(|i| G::OPP[i] == i + 1) && (1..H::Q).step_by(2).all(|i| H::OPP[i] == i + 1));
+
     // Isotropic gradient and Laplacian of phi on the G stencil.
     let (gx, gy, gz, lap) = (&mut v.gx[..len], &mut v.gy[..len], &mut v.gz[..len], &mut v.lap[..len]);
     gx.fill(zero);
     gy.fill(zero);
     gz.fill(zero);
     lap.fill(zero);
-    for i in 1..G::Q {
+    for i in (1..G::Q).step_by(2) {
         let e = G::E[i];
-        let w = G::W[i];
-        let k = ((e[2] + 1) * 3 + e[1] + 1) as usize;
-        let o = k * H2 + (1 + e[0]) as usize;
-        let nb = &sc.halo[o..o + len];
-        let (wx, wy, wz, ww) = (t(w * e[0] as f64), t(w * e[1] as f64), t(w * e[2] as f64), t(w));
-        for x in 0..len {
-            gx[x] += wx * nb[x];
-            gy[x] += wy * nb[x];
-            gz[x] += wz * nb[x];
-            lap[x] += ww * (nb[x] - phi[x]);
-        }
+        let nb = |e: [i32; 3]| {
+            let o = (((e[2] + 1) * 3 + e[1] + 1) as usize) * H2 + (1 + e[0]) as usize;
+            &sc.halo[o..o + len]
+        };
+        grad_pair([&mut *gx, &mut *gy, &mut *gz, &mut *lap], nb(e), nb([-e[0], -e[1], -e[2]]), phi, e, G::W[i]);
     }
     let (ic, l2) = (t(1.0 / cs2), t(2.0 / cs2));
     for x in 0..len {
@@ -407,20 +394,12 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
 
     // Moments of g.
     let (ps, jx, jy, jz) = (&mut v.ps[..len], &mut v.jx[..len], &mut v.jy[..len], &mut v.jz[..len]);
-    ps.fill(zero);
+    ps.copy_from_slice(&gs[0][..len]);
     jx.fill(zero);
     jy.fill(zero);
     jz.fill(zero);
-    for i in 0..G::Q {
-        let e = G::E[i];
-        let gi = &gs[i][..len];
-        let (ex, ey, ez) = (t(e[0] as f64), t(e[1] as f64), t(e[2] as f64));
-        for x in 0..len {
-            ps[x] += gi[x];
-            jx[x] += ex * gi[x];
-            jy[x] += ey * gi[x];
-            jz[x] += ez * gi[x];
-        }
+    for i in (1..G::Q).step_by(2) {
+        moments_pair([&mut *ps, &mut *jx, &mut *jy, &mut *jz], &gs[i][..len], &gs[i + 1][..len], G::E[i]);
     }
     let (ps, jx, jy, jz) = (&*ps, &*jx, &*jy, &*jz);
 
@@ -466,34 +445,27 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     }
 
     // Viscous force F_mu = -((tau - 1/2)/tau) (sum_i e e g_neq) . grad rho, the
-    // non-equilibrium part taken at the velocity without F_mu (explicit, local).
+    // non-equilibrium part taken at the velocity u0 without F_mu (explicit, local). The
+    // second moment of a pair is e e (neq_i + neq_o), whose equilibrium part is even in e:
+    // 2 w [(e.u)^2 / (2 cs2^2) - u^2 / (2 cs2)] (the rest direction has none).
     let (ux, uy, uz) = (&mut v.ux[..len], &mut v.uy[..len], &mut v.uz[..len]);
+    let uu = &mut v.lap[..len];
     for x in 0..len {
         let s = half * irho[x];
         ux[x] = jx[x] + fx[x] * s;
         uy[x] = jy[x] + fy[x] * s;
         uz[x] = jz[x] + fz[x] * s;
+        uu[x] = ux[x] * ux[x] + uy[x] * uy[x] + uz[x] * uz[x];
     }
     let (pxx, pyy, pzz) = (&mut v.pxx[..len], &mut v.pyy[..len], &mut v.pzz[..len]);
     let (pxy, pxz, pyz) = (&mut v.pxy[..len], &mut v.pxz[..len], &mut v.pyz[..len]);
     for a in [&mut *pxx, &mut *pyy, &mut *pzz, &mut *pxy, &mut *pxz, &mut *pyz] {
         a.fill(zero);
     }
-    for i in 0..G::Q {
+    let (qa, qb) = (t(1.0 / (cs2 * cs2)), t(1.0 / cs2));
+    for i in (1..G::Q).step_by(2) {
         let e = G::E[i];
-        let gi = &gs[i][..len];
-        let w = t(G::W[i]);
-        let (exx, eyy, ezz) = (t((e[0] * e[0]) as f64), t((e[1] * e[1]) as f64), t((e[2] * e[2]) as f64));
-        let (exy, exz, eyz) = (t((e[0] * e[1]) as f64), t((e[0] * e[2]) as f64), t((e[1] * e[2]) as f64));
-        for x in 0..len {
-            let neq = gi[x] - w * ps[x] - geq_shift::<T, G>(i, ux[x], uy[x], uz[x]);
-            pxx[x] += exx * neq;
-            pyy[x] += eyy * neq;
-            pzz[x] += ezz * neq;
-            pxy[x] += exy * neq;
-            pxz[x] += exz * neq;
-            pyz[x] += eyz * neq;
-        }
+        second_moment_pair([&mut *pxx, &mut *pyy, &mut *pzz, &mut *pxy, &mut *pxz, &mut *pyz], &gs[i][..len], &gs[i + 1][..len], ps, [&*ux, &*uy, &*uz], uu, e, t(2.0 * G::W[i]), (qa, qb));
     }
     for x in 0..len {
         let k = -(tau[x] - half) / tau[x] * c.drho;
@@ -505,8 +477,9 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
         ux[x] = jx[x] + fx[x] * s;
         uy[x] = jy[x] + fy[x] * s;
         uz[x] = jz[x] + fz[x] * s;
+        uu[x] = ux[x] * ux[x] + uy[x] * uy[x] + uz[x] * uz[x];
     }
-    let (fx, fy, fz, ux, uy, uz) = (&*fx, &*fy, &*fz, &*ux, &*uy, &*uz);
+    let (fx, fy, fz, ux, uy, uz, uu) = (&*fx, &*fy, &*fz, &*ux, &*uy, &*uz, &*uu);
 
     let (post_g, post_h) = match out {
         Out::Macro(f) => {
@@ -518,18 +491,11 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
         Out::Post { g, h } => (g, h),
     };
 
-    // Hydrodynamics: g_eq = w p* + Gamma(u) - w, forcing w (e.F) / (rho cs2) with the
-    // factor (1 - w/2) of the odd-moment rate.
-    for i in 0..G::Q {
-        let gi = &gs[i][..len];
-        let ni = &mut sc.neq[i * CHUNK..i * CHUNK + len];
-        let w = t(G::W[i]);
-        for x in 0..len {
-            ni[x] = gi[x] - w * ps[x] - geq_shift::<T, G>(i, ux[x], uy[x], uz[x]);
-        }
-    }
-    // om_p and om_m per node (in PXX/PYY's place, no longer needed).
-    let (omp, omm) = (&mut v.pxx[..len], &mut v.pyy[..len]);
+    // Hydrodynamics, TRT (BGK: both rates 1/tau): g_eq = w p* + Gamma(u) - w, forcing
+    // w (e.F) / (rho cs2) with the factor (1 - w-/2) of the odd-moment rate. For a pair the
+    // symmetric part of neq is (g_i + g_o)/2 - w p* - w [(e.u)^2 / (2 cs2^2) - u^2 / (2 cs2)],
+    // the antisymmetric part (g_i - g_o)/2 - w (e.u) / cs2.
+    let (omp, omm, fk) = (&mut v.pxx[..len], &mut v.pyy[..len], &mut v.pzz[..len]);
     for x in 0..len {
         omp[x] = one / tau[x];
     }
@@ -542,23 +508,41 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     } else {
         omm.copy_from_slice(omp);
     }
-    let neq = &sc.neq;
-    for i in 0..G::Q {
-        let e = G::E[i];
-        let gi = &gs[i][..len];
-        let ni = &neq[i * CHUNK..i * CHUNK + len];
-        let no = &neq[G::OPP[i] * CHUNK..G::OPP[i] * CHUNK + len];
-        let row = local(G::Q, i, y * nx, nx) - 1;
+    for x in 0..len {
+        fk[x] = (one - half * omm[x]) * irho[x];
+    }
+    let (omp, omm, fk) = (&*omp, &*omm, &*fk);
+    {
+        let row = local(G::Q, 0, y * nx, nx) - 1;
         let row = &mut post_g[row..row + nx + 2];
         let dst = &mut row[x0 + 1..x0 + 1 + len];
-        let (wx, wy, wz) = (t(G::W[i] * e[0] as f64 / cs2), t(G::W[i] * e[1] as f64 / cs2), t(G::W[i] * e[2] as f64 / cs2));
+        let g0 = &gs[0][..len];
+        let w = t(G::W[0]);
         for x in 0..len {
-            let fi = (wx * fx[x] + wy * fy[x] + wz * fz[x]) * irho[x];
-            let sym = half * (ni[x] + no[x]);
-            let anti = half * (ni[x] - no[x]);
-            dst[x] = gi[x] - omp[x] * sym - omm[x] * anti + (one - half * omm[x]) * fi;
+            // e = 0: neq = g_0 - w p* + w u^2 / (2 cs2), no forcing.
+            dst[x] = g0[x] - omp[x] * (g0[x] - w * ps[x] + w * half * qb * uu[x]);
         }
         ghosts(row, x0, len);
+    }
+    for i in (1..G::Q).step_by(2) {
+        let e = G::E[i];
+        let (gi, go) = (&gs[i][..len], &gs[i + 1][..len]);
+        let w = t(G::W[i]);
+        let wc = t(G::W[i] / cs2);
+        let (ri, ro) = (local(G::Q, i, y * nx, nx) - 1, local(G::Q, i + 1, y * nx, nx) - 1);
+        let (lo, hi) = post_g.split_at_mut(ro);
+        let (rowi, rowo) = (&mut lo[ri..ri + nx + 2], &mut hi[..nx + 2]);
+        post_pair(
+            &mut rowi[x0 + 1..x0 + 1 + len],
+            &mut rowo[x0 + 1..x0 + 1 + len],
+            (gi, go, ps, uu),
+            [ux, uy, uz],
+            [fx, fy, fz],
+            (omp, omm, fk),
+            (e, w, wc, qa, qb),
+        );
+        ghosts(rowi, x0, len);
+        ghosts(rowo, x0, len);
     }
 
     // Conservative Allen-Cahn: h_eq = phi Gamma(u), sharpening w (e.n) 4 phi (1 - phi) / W
@@ -569,46 +553,35 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     let hin = incoming::<T::Pop, H>((nx, ny, nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T, H>(hown, nx, r0, &hlinks[sp.gl_h()], o));
     let (nrx, nry, nrz, lam) = (&mut v.pzz[..len], &mut v.pxy[..len], &mut v.pxz[..len], &mut v.pyz[..len]);
     let eps = t(1e-9);
+    let (om, srcf) = (c.omega_phi, one - half * c.omega_phi);
     for x in 0..len {
         let gn = (gx[x] * gx[x] + gy[x] * gy[x] + gz[x] * gz[x]).sqrt();
         let inv = if gn > eps { one / gn } else { zero };
         nrx[x] = gx[x] * inv;
         nry[x] = gy[x] * inv;
         nrz[x] = gz[x] * inv;
-        lam[x] = c.four_over_w * phi[x] * (one - phi[x]);
+        lam[x] = srcf * c.four_over_w * phi[x] * (one - phi[x]);
     }
     let hsum = &mut sc.hsum[..len];
     let moved = &mut sc.moved[..len];
-    hsum.copy_from_slice(hin[0]);
+    hsum.copy_from_slice(&hin[0][..len]);
     moved.fill(T::Pop::default());
-    let om = c.omega_phi;
-    let srcf = one - half * om;
-    let ch = H::CS2;
-    for i in 1..H::Q {
+    for i in (1..H::Q).step_by(2) {
         let e = H::E[i];
-        let hi = &hin[i][..len];
-        let row = local(H::Q, i, y * nx, nx) - 1;
-        let row = &mut post_h[row..row + nx + 2];
-        let dst = &mut row[x0 + 1..x0 + 1 + len];
-        let w = t(H::W[i]);
-        let (ex, ey, ez) = (t(e[0] as f64), t(e[1] as f64), t(e[2] as f64));
-        for x in 0..len {
-            hsum[x] = T::pop_add(hsum[x], hi[x]);
-            let eu = ex * ux[x] + ey * uy[x] + ez * uz[x];
-            let gam = if H::LINEAR {
-                w * (one + eu * t(1.0 / ch))
-            } else {
-                let uu = ux[x] * ux[x] + uy[x] * uy[x] + uz[x] * uz[x];
-                w * (one + eu * t(1.0 / ch) + eu * eu * t(0.5 / (ch * ch)) - uu * t(0.5 / ch))
-            };
-            let en = ex * nrx[x] + ey * nry[x] + ez * nrz[x];
-            let hv = T::unpop(hi[x]);
-            let post = hv - om * (hv - phi[x] * gam) + srcf * w * en * lam[x];
-            let raw = T::pop(post);
-            moved[x] = T::pop_add(moved[x], raw);
-            dst[x] = raw;
-        }
-        ghosts(row, x0, len);
+        let (hi, ho) = (&hin[i][..len], &hin[i + 1][..len]);
+        let (ri, ro) = (local(H::Q, i, y * nx, nx) - 1, local(H::Q, i + 1, y * nx, nx) - 1);
+        let (lo, up) = post_h.split_at_mut(ro);
+        let (rowi, rowo) = (&mut lo[ri..ri + nx + 2], &mut up[..nx + 2]);
+        h_pair::<T, H>(
+            (&mut rowi[x0 + 1..x0 + 1 + len], &mut rowo[x0 + 1..x0 + 1 + len], &mut *hsum, &mut *moved),
+            (hi, ho, phi, uu),
+            [ux, uy, uz],
+            [&*nrx, &*nry, &*nrz],
+            &*lam,
+            (e, t(H::W[i]), om),
+        );
+        ghosts(rowi, x0, len);
+        ghosts(rowo, x0, len);
     }
     let row = local(H::Q, 0, y * nx, nx) - 1;
     let row = &mut post_h[row..row + nx + 2];
@@ -617,4 +590,130 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
         dst[x] = T::pop_sub(hsum[x], moved[x]);
     }
     ghosts(row, x0, len);
+}
+
+// The heaviest loops, each in a function of its own: slices passed as arguments are known
+// not to overlap, which lets the compiler vectorise them without run-time alias checks.
+
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn second_moment_pair<T: Real>(p: [&mut [T]; 6], gi: &[T], go: &[T], ps: &[T], u: [&[T]; 3], uu: &[T], e: [i32; 3], w2: T, (qa, qb): (T, T)) {
+    let t = T::of;
+    let half = t(0.5);
+    let [pxx, pyy, pzz, pxy, pxz, pyz] = p;
+    let len = gi.len();
+    let (go, ps, uu, ux, uy, uz) = (&go[..len], &ps[..len], &uu[..len], &u[0][..len], &u[1][..len], &u[2][..len]);
+    let (pxx, pyy, pzz, pxy, pxz, pyz) = (&mut pxx[..len], &mut pyy[..len], &mut pzz[..len], &mut pxy[..len], &mut pxz[..len], &mut pyz[..len]);
+    let (ex, ey, ez) = (t(e[0] as f64), t(e[1] as f64), t(e[2] as f64));
+    let (exx, eyy, ezz) = (t((e[0] * e[0]) as f64), t((e[1] * e[1]) as f64), t((e[2] * e[2]) as f64));
+    let (exy, exz, eyz) = (t((e[0] * e[1]) as f64), t((e[0] * e[2]) as f64), t((e[1] * e[2]) as f64));
+    for x in 0..len {
+        let eu = ex * ux[x] + ey * uy[x] + ez * uz[x];
+        let n = gi[x] + go[x] - w2 * (ps[x] + half * (eu * eu * qa - uu[x] * qb));
+        pxx[x] += exx * n;
+        pyy[x] += eyy * n;
+        pzz[x] += ezz * n;
+        pxy[x] += exy * n;
+        pxz[x] += exz * n;
+        pyz[x] += eyz * n;
+    }
+}
+
+/// Post-collision g of a pair of opposite directions (see `collide`).
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+#[inline(never)]
+fn post_pair<T: Real>(
+    di: &mut [T],
+    dout: &mut [T],
+    (gi, go, ps, uu): (&[T], &[T], &[T], &[T]),
+    u: [&[T]; 3],
+    f: [&[T]; 3],
+    (omp, omm, fk): (&[T], &[T], &[T]),
+    (e, w, wc, qa, qb): ([i32; 3], T, T, T, T),
+) {
+    let t = T::of;
+    let half = t(0.5);
+    let len = di.len();
+    let dout = &mut dout[..len];
+    let (gi, go, ps, uu, omp, omm, fk) = (&gi[..len], &go[..len], &ps[..len], &uu[..len], &omp[..len], &omm[..len], &fk[..len]);
+    let (ux, uy, uz, fx, fy, fz) = (&u[0][..len], &u[1][..len], &u[2][..len], &f[0][..len], &f[1][..len], &f[2][..len]);
+    let (ex, ey, ez) = (t(e[0] as f64), t(e[1] as f64), t(e[2] as f64));
+    for x in 0..len {
+        let eu = ex * ux[x] + ey * uy[x] + ez * uz[x];
+        let sym = half * (gi[x] + go[x]) - w * (ps[x] + half * (eu * eu * qa - uu[x] * qb));
+        let anti = half * (gi[x] - go[x]) - wc * eu;
+        let ef = ex * fx[x] + ey * fy[x] + ez * fz[x];
+        let relax = omp[x] * sym;
+        let odd = omm[x] * anti - wc * ef * fk[x];
+        di[x] = gi[x] - relax - odd;
+        dout[x] = go[x] - relax + odd;
+    }
+}
+
+/// Post-collision h of a pair of opposite directions, rounded to storage; adds the pair's
+/// incoming and outgoing values to `hsum` and `moved` (see `collide`).
+#[allow(clippy::type_complexity)]
+#[inline(never)]
+fn h_pair<T: Real, H: Stencil>(
+    (di, dout, hsum, moved): (&mut [T::Pop], &mut [T::Pop], &mut [T::Pop], &mut [T::Pop]),
+    (hi, ho, phi, uu): (&[T::Pop], &[T::Pop], &[T], &[T]),
+    u: [&[T]; 3],
+    n: [&[T]; 3],
+    lam: &[T],
+    (e, w, om): ([i32; 3], T, T),
+) {
+    let t = T::of;
+    let one = t(1.0);
+    let ch = H::CS2;
+    let len = di.len();
+    let (dout, hsum, moved) = (&mut dout[..len], &mut hsum[..len], &mut moved[..len]);
+    let (hi, ho, phi, uu, lam) = (&hi[..len], &ho[..len], &phi[..len], &uu[..len], &lam[..len]);
+    let (ux, uy, uz, nx, ny, nz) = (&u[0][..len], &u[1][..len], &u[2][..len], &n[0][..len], &n[1][..len], &n[2][..len]);
+    let (ex, ey, ez) = (t(e[0] as f64), t(e[1] as f64), t(e[2] as f64));
+    for x in 0..len {
+        hsum[x] = T::pop_add(hsum[x], T::pop_add(hi[x], ho[x]));
+        let eu = ex * ux[x] + ey * uy[x] + ez * uz[x];
+        // phi Gamma_i = even + odd, phi Gamma_o = even - odd.
+        let even = if H::LINEAR { w * phi[x] } else { w * phi[x] * (one + eu * eu * t(0.5 / (ch * ch)) - uu[x] * t(0.5 / ch)) };
+        let odd = w * phi[x] * eu * t(1.0 / ch);
+        let src = w * (ex * nx[x] + ey * ny[x] + ez * nz[x]) * lam[x];
+        let (vi, vo) = (T::unpop(hi[x]), T::unpop(ho[x]));
+        let ri = T::pop(vi - om * (vi - even - odd) + src);
+        let ro = T::pop(vo - om * (vo - even + odd) - src);
+        moved[x] = T::pop_add(moved[x], T::pop_add(ri, ro));
+        di[x] = ri;
+        dout[x] = ro;
+    }
+}
+
+#[inline(never)]
+fn grad_pair<T: Real>(acc: [&mut [T]; 4], a: &[T], b: &[T], phi: &[T], e: [i32; 3], w: f64) {
+    let t = T::of;
+    let [gx, gy, gz, lap] = acc;
+    let len = a.len();
+    let (b, phi, gx, gy, gz, lap) = (&b[..len], &phi[..len], &mut gx[..len], &mut gy[..len], &mut gz[..len], &mut lap[..len]);
+    let (wx, wy, wz, ww, w2) = (t(w * e[0] as f64), t(w * e[1] as f64), t(w * e[2] as f64), t(w), t(2.0 * w));
+    for x in 0..len {
+        let d = a[x] - b[x];
+        gx[x] += wx * d;
+        gy[x] += wy * d;
+        gz[x] += wz * d;
+        lap[x] += ww * (a[x] + b[x]) - w2 * phi[x];
+    }
+}
+
+#[inline(never)]
+fn moments_pair<T: Real>(acc: [&mut [T]; 4], gi: &[T], go: &[T], e: [i32; 3]) {
+    let t = T::of;
+    let [ps, jx, jy, jz] = acc;
+    let len = gi.len();
+    let (go, ps, jx, jy, jz) = (&go[..len], &mut ps[..len], &mut jx[..len], &mut jy[..len], &mut jz[..len]);
+    let (ex, ey, ez) = (t(e[0] as f64), t(e[1] as f64), t(e[2] as f64));
+    for x in 0..len {
+        ps[x] += gi[x] + go[x];
+        let d = gi[x] - go[x];
+        jx[x] += ex * d;
+        jy[x] += ey * d;
+        jz[x] += ez * d;
+    }
 }

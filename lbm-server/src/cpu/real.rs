@@ -139,13 +139,22 @@ impl Real for f32 {
     fn minv(self, o: Self) -> Self {
         if self < o { self } else { o }
     }
-    /// Ties to even, as WGSL's round() on the GPU.
+    /// round(x 2^30), ties to even as WGSL's round() on the GPU, bit for bit. Written with
+    /// the magic-number rounding (v + 1.5 2^23 puts round(v) in the low mantissa bits, for
+    /// |v| < 2^22) in two parts, x 2^30 = hi 2^9 + rem with hi = round(x 2^21), both exact
+    /// in f32: a saturating `as i32` on a range the compiler cannot see is scalar, this is
+    /// eight lanes at a time.
     #[inline(always)]
     fn pop(x: Self) -> i32 {
-        // Clamp after scaling with max/min: the compiler then knows the value fits an i32
-        // and converts eight at a time (a saturating `as` on an unknown range is scalar).
-        let c = (H_CLAMP * H_SCALE) as f32;
-        (x * H_SCALE as f32).round_ties_even().max(-c).min(c) as i32
+        const MAGIC: f32 = 12_582_912.0; // 1.5 * 2^23
+        const BITS: i32 = 0x4B40_0000; // MAGIC.to_bits()
+        let c = H_CLAMP as f32;
+        let x = x.maxv(-c).minv(c);
+        let f = x * (1u32 << 21) as f32 + MAGIC;
+        let hi = f.to_bits() as i32 - BITS;
+        let rem = x * H_SCALE as f32 - (f - MAGIC) * 512.0;
+        let lo = (rem + MAGIC).to_bits() as i32 - BITS;
+        hi.wrapping_mul(512).wrapping_add(lo)
     }
     #[inline(always)]
     fn unpop(p: i32) -> Self {
@@ -188,6 +197,14 @@ mod tests {
             assert!((f32::unpop(f32::pop(x)) - x).abs() < 1e-7, "{x}");
         }
         assert_eq!(f32::pop(5.0), f32::pop(1.9), "clamped to the range");
+        // The two-part rounding equals the direct one (ties to even) over the range.
+        let mut x = -1.9f32;
+        while x < 1.9 {
+            for v in [x, x + 0.5 / H_SCALE as f32, -x] {
+                assert_eq!(f32::pop(v), ((v as f64) * H_SCALE).round_ties_even() as i32, "{v}");
+            }
+            x += 0.000_123_7;
+        }
         let a = f32::pop(0.3);
         assert_eq!(f32::pop_sub(f32::pop_add(a, a), a), a);
     }
