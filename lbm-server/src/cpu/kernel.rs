@@ -347,6 +347,18 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     let (zero, half, one) = (T::default(), t(0.5), t(1.0));
 
     let gb = block(G::Q, nx, ny);
+    if x0 == 0 && matches!(out, Out::Post { .. }) {
+        // Read ahead: the populations that the row after next pulls from first, one load
+        // per cache line, so that they arrive while this row computes (the hardware
+        // prefetchers do not follow the ~20 streams of a pull).
+        let hb = block(H::Q, nx, ny);
+        let y2 = wrap(y, 2, ny);
+        for dz in -1..=1 {
+            let zs = wrap(z, dz, nz);
+            touch(&ctx.g[zs * gb + y2 * G::Q * (nx + 2)..][..G::Q * (nx + 2)]);
+            touch(&ctx.h[zs * hb + y2 * H::Q * (nx + 2)..][..H::Q * (nx + 2)]);
+        }
+    }
     let gown = &ctx.g[z * gb..(z + 1) * gb];
     let gs = incoming::<T, G>((nx, ny, nz), ctx.g, (z, y, x0, len), sp.gmask, &mut sc.g, |o| bounce_g::<T, G>(gown, nx, r0, &glinks[sp.gl_g()], o));
 
@@ -715,5 +727,14 @@ fn moments_pair<T: Real>(acc: [&mut [T]; 4], gi: &[T], go: &[T], e: [i32; 3]) {
         jx[x] += ex * d;
         jy[x] += ey * d;
         jz[x] += ez * d;
+    }
+}
+
+/// One load per 64-byte line of `v` (a read-ahead; the values are discarded).
+#[inline(never)]
+fn touch<X: Copy>(v: &[X]) {
+    let step = (64 / std::mem::size_of::<X>()).max(1);
+    for k in (0..v.len()).step_by(step) {
+        std::hint::black_box(v[k]);
     }
 }
