@@ -86,7 +86,9 @@ def options(argv):
                    help="relaxation time of water (with --water-viscosity it sets dt): 0.6 lets the water reach "
                         "capillary equilibrium in 1.7x fewer steps than 0.8 (docs/hysteresis.md)")
     g.add_argument("--width", type=float, default=4.0, help="interface width W (lattice units)")
-    g.add_argument("--backend", choices=["gpu", "cpu"], default=None, help="lbm-server backend (default gpu)")
+    g.add_argument("--backend", choices=["auto", "gpu", "cpu", "reference"], default=None,
+                   help="lbm-server backend (default auto: a hardware GPU if there is one, else the native CPU engine)")
+    g.add_argument("--threads", type=int, default=None, help="threads of the CPU engine (default: every core)")
     g = p.add_argument_group("saturation path")
     g.add_argument("--sr-min", type=float, default=0.5, help="drying ends at this Sr (paper: 0.06)")
     g.add_argument("--sr-max", type=float, default=0.7, help="wetting ends once Sr reaches this (paper: ~1)")
@@ -158,6 +160,10 @@ def options(argv):
         p.error(f"--inertia-scale {a.inertia_scale}: need >= 1")
     if not a.air_density > 0:
         p.error(f"--air-density {a.air_density}: need > 0 kg/m^3")
+    if a.threads is not None:
+        if a.threads < 1:
+            p.error(f"--threads {a.threads}: need at least 1")
+        os.environ["RAYON_NUM_THREADS"] = str(a.threads)  # inherited by lbm-server
     if not (a.relax_max >= 1 and a.start_relax_max >= 1):
         p.error(f"--relax-max {a.relax_max} and --start-relax-max {a.start_relax_max}: need >= 1")
     if a.grains < 2:

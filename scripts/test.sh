@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# The test suite: unit tests, GPU-vs-CPU agreement and the physics validations, all through
-# the real GPU code path (lavapipe on a machine without a GPU).
+# The test suite: unit tests, the CPU engine and the WGSL kernels (on lavapipe where there is
+# no GPU) against the f64 oracle, the physics validations and the YADE end-to-end runs. The
+# validations run on LBM_BACKEND (default auto: a hardware GPU if there is one, else the
+# native CPU engine).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh

@@ -22,27 +22,25 @@ pub fn copy_bandwidth_gbs() -> f64 {
     2.0 * 4.0 * n as f64 * reps as f64 / t.elapsed().as_secs_f64() / 1e9
 }
 
-/// Peak f32 GFLOP/s: independent multiply-add chains (an FMA counts 2), 8 lanes x 8 chains
-/// per thread, which the compiler keeps in vector registers.
+/// Peak f32 GFLOP/s: 64 independent multiply-add chains per thread (an FMA counts 2), which
+/// the compiler keeps in eight vector registers.
 pub fn peak_gflops() -> f64 {
     let iters = 20_000_000u64;
     let threads = rayon::current_num_threads();
     let t = Instant::now();
-    let sink: f32 = (0..threads)
-        .into_par_iter()
-        .map(|k| {
-            let mut acc = [[k as f32 * 1e-3; 8]; 8];
-            let (m, c) = (std::hint::black_box(0.999_999f32), std::hint::black_box(1e-7f32));
-            for _ in 0..iters / 8 {
-                for chain in acc.iter_mut() {
-                    for v in chain.iter_mut() {
-                        *v = v.mul_add(m, c);
-                    }
-                }
-            }
-            acc.iter().flatten().sum::<f32>()
-        })
-        .sum();
+    let sink: f32 = (0..threads).into_par_iter().map(|k| chains(k as f32 * 1e-3, iters)).sum();
     std::hint::black_box(sink);
-    (threads as u64 * iters * 8 * 2) as f64 / t.elapsed().as_secs_f64() / 1e9
+    (threads as u64 * iters * 64 * 2) as f64 / t.elapsed().as_secs_f64() / 1e9
+}
+
+#[inline(never)]
+fn chains(start: f32, iters: u64) -> f32 {
+    let mut acc = [start; 64];
+    let (m, c) = (std::hint::black_box(0.999_999f32), std::hint::black_box(1e-7f32));
+    for _ in 0..iters {
+        for v in acc.iter_mut() {
+            *v = v.mul_add(m, c);
+        }
+    }
+    acc.iter().sum()
 }

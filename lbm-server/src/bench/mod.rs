@@ -9,6 +9,7 @@
 
 pub mod bridge;
 pub mod host;
+pub mod laplace;
 pub mod water;
 
 use crate::gpu::{shared_context, GpuSolver};

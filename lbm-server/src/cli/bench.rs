@@ -31,6 +31,12 @@ pub struct Args {
     /// box: MLUPS counts fluid nodes, so the two compare what skipping solids saves.
     #[arg(long)]
     pub packed: bool,
+    /// Instead of throughput: the static drop of ../shared/peers/lbmpy_laplace.py (R = 14,
+    /// W = 5, gamma = 1e-4, density ratio 1000) on the first --sizes grid (default 64) and
+    /// first --lattices pair, run for --steps: MLUPS and the Laplace error, to set beside
+    /// lbmpy's.
+    #[arg(long)]
+    pub laplace: bool,
     /// Which engine (default: $LBM_BACKEND, else auto).
     #[arg(long, value_enum)]
     pub backend: Option<lbm_server::solver::Backend>,
@@ -61,6 +67,30 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return Ok(());
     }
     let backend = args.backend.unwrap_or_else(lbm_server::solver::Backend::from_env);
+    if args.laplace {
+        let n = args.sizes.first().copied().unwrap_or(64);
+        let pair = args.lattices.first().map(String::as_str).unwrap_or("D3Q19/D3Q7");
+        let (g, h) = pair.split_once('/').ok_or_else(|| anyhow::anyhow!("--lattices: {pair:?} is not of the form G/H (e.g. D3Q19/D3Q7)"))?;
+        let row = lbm_server::bench::laplace::run(n, parse_kind(g)?, parse_kind(h)?, args.steps, backend)?;
+        if args.json {
+            println!("{}", serde_json::to_string(&row)?);
+        } else {
+            println!(
+                "{} ({} threads), {}^3 {}/{}, {} steps: {:.2} MLUPS, dp {:.4e} vs 2 gamma / R {:.4e}: {:+.2} %",
+                row.backend,
+                row.threads,
+                row.n,
+                row.lattice_g.name(),
+                row.lattice_h.name(),
+                row.steps,
+                row.mlups,
+                row.dp_measured,
+                row.dp_expected,
+                100.0 * row.rel_error
+            );
+        }
+        return Ok(());
+    }
     if args.water {
         let ctx = lbm_server::gpu::shared_context()?;
         let sizes = if args.sizes.is_empty() { vec![32, 48, 64] } else { args.sizes.clone() };

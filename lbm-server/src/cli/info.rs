@@ -14,7 +14,7 @@ pub struct Args {
 fn adapters() -> Vec<String> {
     let list: Vec<String> = lbm_server::gpu::describe_adapters().iter().map(|a| a.to_string()).collect();
     if list.is_empty() {
-        vec!["none found (install mesa-vulkan-drivers for lavapipe, or use --backend cpu)".to_string()]
+        vec!["none found (install mesa-vulkan-drivers for lavapipe; the CPU engine needs none)".to_string()]
     } else {
         list
     }
@@ -26,10 +26,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for a in adapters() {
         println!("  {a}");
     }
-    match lbm_server::gpu::shared_context() {
-        Ok(ctx) => println!("chosen backend: gpu on {} (LBM_ADAPTER=<name> picks another; --backend cpu runs the f64 reference)", ctx.report.name),
-        Err(e) => println!("chosen backend: none usable ({e}); --backend cpu runs the f64 reference"),
+    let asked = lbm_server::solver::Backend::from_env();
+    let (backend, why) = asked.resolve();
+    println!("a run uses: {backend:?} ({why}; asked for {asked:?} by --backend or $LBM_BACKEND)");
+    println!("CPU engine: {} threads (--threads N or $RAYON_NUM_THREADS)", rayon::current_num_threads());
+    if backend == lbm_server::solver::Backend::Gpu {
+        match lbm_server::gpu::shared_context() {
+            Ok(ctx) => println!("GPU adapter: {} (LBM_ADAPTER=<name> picks another)", ctx.report.name),
+            Err(e) => println!("GPU adapter: none usable ({e}); --backend cpu runs the native CPU engine"),
+        }
     }
+    println!("backends: auto (default), gpu (wgpu: any GPU, or lavapipe), cpu (native engine, f32), reference (the same engine in f64: the oracle)");
     if let Some(path) = &args.scene {
         let scene = super::load_scene(path)?;
         println!("scene {}:", path.display());

@@ -12,7 +12,7 @@ pub struct Args {
     /// Output directory (created if missing).
     #[arg(long)]
     pub out: PathBuf,
-    /// Solver backend (default: $LBM_BACKEND, else gpu).
+    /// Solver backend (default: $LBM_BACKEND, else auto).
     #[arg(long, value_enum)]
     pub backend: Option<Backend>,
     /// Do not draw a progress bar.

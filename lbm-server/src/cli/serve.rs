@@ -10,7 +10,7 @@ pub struct Args {
     /// Session id (1-64 of A-Z a-z 0-9 - _); the DEM side connects with the same id.
     #[arg(long)]
     pub session: String,
-    /// Solver backend (default: $LBM_BACKEND, else gpu).
+    /// Solver backend (default: $LBM_BACKEND, else auto).
     #[arg(long, value_enum)]
     pub backend: Option<Backend>,
     /// Seconds to wait for the DEM's hello before giving up.

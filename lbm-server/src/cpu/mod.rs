@@ -32,9 +32,6 @@ pub mod real;
 mod remap;
 pub mod stencil;
 pub mod wetting;
-/// The previous f64 oracle, kept while the engine is checked against it.
-#[doc(hidden)]
-pub mod legacy;
 
 use kernel::{Coeffs, Ctx, Link, Out, Scratch, Span, CHUNK};
 use rayon::prelude::*;
@@ -129,13 +126,15 @@ pub fn traffic_per_node_step(params: &LatticeParams, backend: crate::solver::Bac
 }
 
 /// Floating-point operations per fluid node and step, counted from kernel.rs (an FMA counts
-/// as two): gradient and Laplacian 9 per neighbour, moments 7 per direction, the
-/// non-equilibrium second moment 24 per direction, the non-equilibrium again 14 and the
-/// post-collision 14 per direction; 60 per node for density, tau, mu, forces and
-/// velocities; the phase field 24 per moving direction plus 12.
+/// as two; directions taken in pairs of opposites): per pair of g directions 12 for the
+/// gradient and Laplacian, 9 for the moments, 26 for the non-equilibrium second moment and
+/// 31 for the post-collision pair; per pair of h directions 30 (36 with the quadratic
+/// equilibrium); 110 per node for density, tau, mu, the forces, the velocities, the rates,
+/// the rest direction and the interface normal.
 pub fn flops_per_node_step(params: &LatticeParams) -> u64 {
     let (qg, qh) = (Lattice::new(params.lattice_g).q() as u64, Lattice::new(params.lattice_h).q() as u64);
-    9 * (qg - 1) + (7 + 24 + 14 + 14) * qg + 60 + 24 * (qh - 1) + 12
+    let per_h = if params.lattice_h == LatticeKind::D3Q7 { 30 } else { 36 };
+    78 * (qg - 1) / 2 + per_h * (qh - 1) / 2 + 110
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {

@@ -1,8 +1,9 @@
 //! Shared builders and measurement helpers for the physics validation tests
 //! (`tests/validation_*.rs`, documented in docs/validation.md).
 //!
-//! Every test builds its solver through `solver()`, i.e. `Backend::from_env()`: the GPU
-//! backend by default, the f64 CPU reference with `LBM_BACKEND=cpu`. When the environment
+//! Every test builds its solver through `solver()`, i.e. `Backend::from_env()`: `auto` by
+//! default (a hardware GPU if there is one, else the native CPU engine), or
+//! `LBM_BACKEND=gpu|cpu|reference`. When the environment
 //! variable `LBM_VALIDATION_OUT` names a folder, tests also write their measured numbers
 //! there as CSV files (`scripts/plot_validation.py` plots them).
 #![allow(dead_code)]
@@ -41,7 +42,7 @@ pub fn params(rho_ratio: f64) -> LatticeParams {
     }
 }
 
-/// The backend the suite runs on (`LBM_BACKEND=cpu|gpu`, default gpu).
+/// The backend the suite runs on (`LBM_BACKEND=auto|gpu|cpu|reference`, default auto).
 pub fn backend() -> Backend {
     Backend::from_env()
 }
