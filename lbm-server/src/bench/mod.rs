@@ -110,12 +110,14 @@ pub fn copy_bandwidth_gbs(ctx: &crate::gpu::GpuContext) -> f64 {
     2.0 * size as f64 * reps as f64 / t.elapsed().as_secs_f64() / 1e9
 }
 
-/// A packed bed of fixed grains (radius `n / 8`, a simple cubic array of 4^3 with every
-/// other grain pushed off-centre) around the drop: porosity ~0.5, for what skipping solid
-/// nodes saves.
+/// A packed bed of fixed grains, saturated with water (a cubic array of 4^3 overlapping
+/// grains of radius 0.55 n / 4, every other one pushed off-centre): for what skipping solid
+/// nodes saves. (The drop of `drop_setup` cut by the grains is not an equilibrium and blows
+/// up at density ratio 1000; the cost of a step does not depend on the values.)
 pub fn packed_setup(n: usize, lg: LatticeKind, lh: LatticeKind) -> Setup {
     use crate::particles::{paint, Sphere};
     let mut s = drop_setup(n, lg, lh);
+    s.phi.fill(1.0);
     s.params.contact_angles = vec![40f64.to_radians()];
     let a = n as f64 / 4.0;
     let r = 0.55 * a;

@@ -14,7 +14,10 @@ use crate::physics::params::{Collision, LatticeParams, ViscosityBlend};
 /// Longest span the kernel takes at once (its scratch stays in the L1 cache).
 pub const CHUNK: usize = 64;
 
-/// A run of nodes of one row, all fluid, with the boundary links that end in it.
+/// A run of nodes of one row that starts and ends on fluid nodes, with the boundary links
+/// of its fluid nodes. It may cross short runs of solid nodes: those are computed with
+/// the rest (vector lanes are cheaper than short spans' scalar tails) and their results
+/// land in slots that nothing reads, or are skipped (phi, macroscopic values).
 #[derive(Clone, Debug)]
 pub struct Span {
     /// Plane-local index y * nx + x of the first node.
@@ -35,6 +38,10 @@ pub struct Span {
 pub struct Link<T> {
     pub r: u32,
     pub i: u8,
+    /// Where the bounced value is in the plane's block (`local(Q, opp(i), r)`), and where
+    /// the pulled one goes in the span's copy (i CHUNK + r - r0).
+    pub src: u32,
+    pub dst: u32,
     pub scaled: bool,
     /// Owning grain + 1 of the solid (0: wall or mask).
     pub owner: u32,
@@ -117,6 +124,8 @@ pub struct Ctx<'a, T: Real> {
     pub g: &'a [T],
     pub h: &'a [T::Pop],
     pub phi: &'a [T],
+    /// Node flags (plane-local at z nx ny): which nodes of a span are fluid.
+    pub flags: &'a [Flag],
     pub c: &'a Coeffs<T>,
 }
 
@@ -260,20 +269,18 @@ fn incoming<'a, X: Copy, S: Stencil>(
 /// Half-way bounce-back of h at the span's links (moving grains: times (1 + x) / (1 - x)).
 /// `h` is the plane's block.
 #[inline(always)]
-fn bounce_h<T: Real, H: Stencil>(h: &[T::Pop], nx: usize, r0: usize, links: &[Link<T>], out: &mut [T::Pop]) {
+fn bounce_h<T: Real>(h: &[T::Pop], links: &[Link<T>], out: &mut [T::Pop]) {
     for l in links {
-        let i = l.i as usize;
-        let v = h[local(H::Q, H::OPP[i], l.r as usize, nx)];
-        out[i * CHUNK + (l.r as usize - r0)] = if l.scaled { T::pop_scale(v, l.add) } else { v };
+        let v = h[l.src as usize];
+        out[l.dst as usize] = if l.scaled { T::pop_scale(v, l.add) } else { v };
     }
 }
 
 /// Half-way bounce-back of g at the span's links (moving grains: plus 2 w_i e_i.u_w / cs2).
 #[inline(always)]
-fn bounce_g<T: Real, G: Stencil>(g: &[T], nx: usize, r0: usize, links: &[Link<T>], out: &mut [T]) {
+fn bounce_g<T: Real>(g: &[T], links: &[Link<T>], out: &mut [T]) {
     for l in links {
-        let i = l.i as usize;
-        out[i * CHUNK + (l.r as usize - r0)] = g[local(G::Q, G::OPP[i], l.r as usize, nx)] + l.add;
+        out[l.dst as usize] = g[l.src as usize] + l.add;
     }
 }
 
@@ -299,7 +306,7 @@ pub fn phase<T: Real, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Span, hlinks: &[L
     let (y, x0) = (r0 / nx, r0 % nx);
     let hb = block(H::Q, nx, ctx.ny);
     let hown = &ctx.h[z * hb..(z + 1) * hb];
-    let hin = incoming::<T::Pop, H>((nx, ctx.ny, ctx.nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T, H>(hown, nx, r0, &hlinks[sp.gl_h()], o));
+    let hin = incoming::<T::Pop, H>((nx, ctx.ny, ctx.nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T>(hown, &hlinks[sp.gl_h()], o));
     let sum = &mut sc.hsum[..len];
     sum.copy_from_slice(hin[0]);
     for hi in hin.iter().take(H::Q).skip(1) {
@@ -360,7 +367,7 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
         }
     }
     let gown = &ctx.g[z * gb..(z + 1) * gb];
-    let gs = incoming::<T, G>((nx, ny, nz), ctx.g, (z, y, x0, len), sp.gmask, &mut sc.g, |o| bounce_g::<T, G>(gown, nx, r0, &glinks[sp.gl_g()], o));
+    let gs = incoming::<T, G>((nx, ny, nz), ctx.g, (z, y, x0, len), sp.gmask, &mut sc.g, |o| bounce_g::<T>(gown, &glinks[sp.gl_g()], o));
 
     // phi of the 3 x 3 rows around this one, with one node of halo on each side.
     const H2: usize = CHUNK + 2;
@@ -495,7 +502,8 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
 
     let (post_g, post_h) = match out {
         Out::Macro(f) => {
-            for x in 0..len {
+            let fl = &ctx.flags[z * plane + r0..z * plane + r0 + len];
+            for x in (0..len).filter(|&x| fl[x] == FLUID) {
                 f(r0 + x, phi[x], ps[x] * rho[x] * t(cs2), [ux[x], uy[x], uz[x]]);
             }
             return;
@@ -562,7 +570,7 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     // the rest population takes the remainder, so the node conserves its phi exactly.
     let hb = block(H::Q, nx, ny);
     let hown = &ctx.h[z * hb..(z + 1) * hb];
-    let hin = incoming::<T::Pop, H>((nx, ny, nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T, H>(hown, nx, r0, &hlinks[sp.gl_h()], o));
+    let hin = incoming::<T::Pop, H>((nx, ny, nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T>(hown, &hlinks[sp.gl_h()], o));
     let (nrx, nry, nrz, lam) = (&mut v.pzz[..len], &mut v.pxy[..len], &mut v.pxz[..len], &mut v.pyz[..len]);
     let eps = t(1e-9);
     let (om, srcf) = (c.omega_phi, one - half * c.omega_phi);

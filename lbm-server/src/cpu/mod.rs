@@ -45,6 +45,9 @@ use crate::particles::{min_image, GrainLoad, SolidMap, Sphere};
 use crate::physics::params::LatticeParams;
 use crate::solver::{Diagnostics, Fields, Reducer, Solver, SolverState};
 
+/// Longest run of solid nodes a span reaches across (kernel::Span).
+const MERGE_GAP: usize = 16;
+
 /// The fluid spans of one plane and the links from them into solids.
 #[derive(Clone, Debug, Default)]
 pub struct Plane<T> {
@@ -352,24 +355,37 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                     x += 1;
                     continue;
                 }
-                let mut len = 0;
-                while x + len < nx && len < CHUNK && self.is_fluid(n0 + len) {
-                    len += 1;
+                // Up to CHUNK nodes from this fluid node on, across solid gaps of at most
+                // MERGE_GAP nodes (computed and discarded: cheaper than the scalar tails of
+                // short spans), ending on a fluid node.
+                let mut len = 1;
+                let mut gap = 0;
+                while x + len + gap < nx && len + gap < CHUNK {
+                    if self.is_fluid(n0 + len + gap) {
+                        len += gap + 1;
+                        gap = 0;
+                    } else if gap < MERGE_GAP {
+                        gap += 1;
+                    } else {
+                        break;
+                    }
                 }
                 let (gl0, hl0) = (pl.glinks.len() as u32, pl.hlinks.len() as u32);
-                for n in n0..n0 + len {
+                for n in (n0..n0 + len).filter(|&n| self.is_fluid(n)) {
                     let r = (n - z * nx * ny) as u32;
                     for i in 1..G::Q {
                         let src = self.dims.neighbour(n, neg(G::E[i]));
                         if !self.is_fluid(src) {
-                            pl.glinks.push(Link { r, i: i as u8, scaled: false, owner: self.owner[src], add: T::of(self.wall_g(n, i, src)) });
+                            let (from, to) = (kernel::local(G::Q, G::OPP[i], r as usize, nx) as u32, (i * CHUNK + n - n0) as u32);
+                            pl.glinks.push(Link { r, i: i as u8, src: from, dst: to, scaled: false, owner: self.owner[src], add: T::of(self.wall_g(n, i, src)) });
                         }
                     }
                     for i in 1..H::Q {
                         let src = self.dims.neighbour(n, neg(H::E[i]));
                         if !self.is_fluid(src) {
                             let ratio = self.ratio_h(i, src);
-                            pl.hlinks.push(Link { r, i: i as u8, scaled: ratio.is_some(), owner: self.owner[src], add: T::of(ratio.unwrap_or(1.0)) });
+                            let (from, to) = (kernel::local(H::Q, H::OPP[i], r as usize, nx) as u32, (i * CHUNK + n - n0) as u32);
+                            pl.hlinks.push(Link { r, i: i as u8, src: from, dst: to, scaled: ratio.is_some(), owner: self.owner[src], add: T::of(ratio.unwrap_or(1.0)) });
                         }
                     }
                 }
@@ -392,7 +408,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     fn update_phi(&mut self) {
         let (nx, ny, nz) = (self.dims.nx, self.dims.ny, self.dims.nz);
         let plane = nx * ny;
-        let ctx = Ctx { nx, ny, nz, g: &[], h: &self.h, phi: &[], c: &self.c };
+        let ctx = Ctx { nx, ny, nz, g: &[], h: &self.h, phi: &[], flags: &[], c: &self.c };
         let planes = &self.planes;
         self.phi.par_chunks_mut(plane).zip(self.flags.par_chunks(plane)).enumerate().for_each_init(Scratch::<T>::default, |sc, (z, (phip, fl))| {
             let pl = &planes[z];
@@ -418,7 +434,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     /// One time step: collision and streaming, then phi and the wetting ghosts.
     fn step_once(&mut self) {
         let (nx, ny, nz) = (self.dims.nx, self.dims.ny, self.dims.nz);
-        let ctx = Ctx { nx, ny, nz, g: &self.g, h: &self.h, phi: &self.phi, c: &self.c };
+        let ctx = Ctx { nx, ny, nz, g: &self.g, h: &self.h, phi: &self.phi, flags: &self.flags, c: &self.c };
         let planes = &self.planes;
         self.g2.par_chunks_mut(kernel::block(G::Q, nx, ny)).zip(self.h2.par_chunks_mut(kernel::block(H::Q, nx, ny))).enumerate().for_each_init(
             Scratch::<T>::default,
@@ -437,7 +453,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
 
     /// Macroscopic values of every fluid node of plane z: f(plane-local node, phi, p, u).
     fn macros_plane(&self, z: usize, sc: &mut Scratch<T>, f: &mut dyn FnMut(usize, T, T, [T; 3])) {
-        let ctx = Ctx { nx: self.dims.nx, ny: self.dims.ny, nz: self.dims.nz, g: &self.g, h: &self.h, phi: &self.phi, c: &self.c };
+        let ctx = Ctx { nx: self.dims.nx, ny: self.dims.ny, nz: self.dims.nz, g: &self.g, h: &self.h, phi: &self.phi, flags: &self.flags, c: &self.c };
         let pl = &self.planes[z];
         for sp in &pl.spans {
             kernel::collide::<T, G, H>(&ctx, z, sp, &pl.glinks, &pl.hlinks, sc, Out::Macro(&mut *f));
