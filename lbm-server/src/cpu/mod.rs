@@ -77,6 +77,8 @@ pub struct Engine<T: Real, G: Stencil, H: Stencil> {
     kin: Vec<Sphere>,
     map: SolidMap,
     boundary: Vec<u32>,
+    /// The wetting plan of each boundary solid; None when the map or a grain has changed.
+    ghosts: Option<Vec<wetting::Ghost>>,
     planes: Vec<Plane<T>>,
     g: Vec<T>,
     g2: Vec<T>,
@@ -167,6 +169,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             owner: setup.owner.clone(),
             kin: setup.grains.clone(),
             boundary: map.boundary(),
+            ghosts: None,
             map,
             planes: Vec::new(),
             g: Vec::new(),
@@ -416,17 +419,23 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                 kernel::phase::<T, H>(&ctx, z, sp, &pl.hlinks, sc, phip, fl);
             }
         });
-        let this = &*self;
-        let ghosts: Vec<T> = this
-            .boundary
-            .par_iter()
-            .map(|&s| {
-                let s = s as usize;
-                let grain = this.map.owner[s].checked_sub(1).map(|g| &this.map.grains[g as usize]);
-                T::of(wetting::ghost_phi(s, this.dims, &this.flags, &this.phi, &this.p, &this.faces, &this.lg, grain))
-            })
-            .collect();
-        for (&s, v) in self.boundary.iter().zip(ghosts) {
+        if self.ghosts.is_none() {
+            let this = &*self;
+            let plans = this
+                .boundary
+                .par_iter()
+                .map(|&s| {
+                    let s = s as usize;
+                    let grain = this.map.owner[s].checked_sub(1).map(|g| &this.map.grains[g as usize]);
+                    wetting::plan(s, this.dims, &this.flags, &this.p, &this.faces, &this.lg, grain)
+                })
+                .collect();
+            self.ghosts = Some(plans);
+        }
+        let plans = self.ghosts.as_deref().unwrap_or_default();
+        let phi = &self.phi;
+        let values: Vec<T> = plans.par_iter().map(|g| T::of(wetting::eval(g, phi))).collect();
+        for (&s, v) in self.boundary.iter().zip(values) {
             self.phi[s as usize] = v;
         }
     }
@@ -707,6 +716,7 @@ impl<T: Real, G: Stencil, H: Stencil> Solver for Engine<T, G, H> {
         self.step = s.step;
         // The stored bounce-back terms are those of the checkpoint's kinematics.
         self.kin = self.map.grains.clone();
+        self.ghosts = None;
         self.planes = (0..self.dims.nz).into_par_iter().map(|z| self.build_plane(z)).collect();
         self.refresh_ghosts();
         self.update_phi();

@@ -53,13 +53,14 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
 
     pub(super) fn move_grains(&mut self, grains: &[Sphere]) -> anyhow::Result<()> {
         let r = self.map.update(grains, REPAINT_TOLERANCE)?;
+        // The wetting probes follow the new centres.
+        self.ghosts = None;
         // The nodes whose incoming populations the repaint can change: the changed nodes
         // and their neighbours, read before anything moves.
         let region: Vec<usize> = if r.is_empty() { Vec::new() } else { self.region(&r) };
         let saved: HashMap<usize, Incoming<T>> = region.iter().filter(|&&m| self.is_fluid(m)).map(|&m| (m, self.incoming(m))).collect();
         self.rebase();
         if r.is_empty() {
-            // The wetting probes follow the new centres.
             self.update_phi();
             return Ok(());
         }

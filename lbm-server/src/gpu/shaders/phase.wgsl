@@ -53,7 +53,7 @@ fn wrap_any(b: i32, len: u32) -> u32 {
     return u32(((b % l) + l) % l);
 }
 
-// Trilinear phi at node coordinates x over the fluid corners of its cell (cpu::interpolate_fluid);
+// Trilinear phi at node coordinates x over the fluid corners of its cell (cpu::wetting::plan);
 // returns (weighted sum, fluid weight, weighted centroid of the fluid corners).
 struct Sample {
     acc: f32,
@@ -83,7 +83,7 @@ fn interpolate_fluid(x: vec3<f32>) -> Sample {
     return Sample(acc, wsum, cen);
 }
 
-// One thread per boundary solid (cpu::ghost_phi). On a grain: the wetting condition along
+// One thread per boundary solid (cpu::wetting::plan and eval). On a grain: the wetting condition along
 // the true sphere normal from phi interpolated at the probe point (particles::wetting_probe).
 // Elsewhere: the average of the ghost towards each fluid face neighbour; solids touching
 // fluid only along edges or corners use the weighted fluid neighbours of the stencil.
@@ -111,7 +111,7 @@ fn wetting(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
         let ip = interpolate_fluid(x + nrm * dist);
         if (ip.wsum > 0.01) {
             // Extrapolate over the normal distance of the fluid corners' weight centroid,
-            // where the renormalised interpolation really samples (cpu::ghost_phi).
+            // where the renormalised interpolation really samples (cpu::wetting::plan and eval).
             let d_eff = max(dot(ip.cen / ip.wsum - x, nrm), dist);
             phi[s] = wetting_ghost_logistic(ip.acc / ip.wsum, a, d_eff);
             return;
