@@ -45,8 +45,10 @@ use crate::particles::{min_image, GrainLoad, SolidMap, Sphere};
 use crate::physics::params::LatticeParams;
 use crate::solver::{Diagnostics, Fields, Reducer, Solver, SolverState};
 
-/// Longest run of solid nodes a span reaches across (kernel::Span).
-const MERGE_GAP: usize = 16;
+/// Longest run of solid nodes a span reaches across (kernel::Span): with 64 (a span is the
+/// row from its first to its last fluid node, cut every 64 nodes) a packed bed of porosity
+/// 0.37 ran at 8.5 MLUPS against 7.0 with 16 and 5.5 with none (bench --packed, 64^3).
+const MERGE_GAP: usize = 64;
 
 /// The fluid spans of one plane and the links from them into solids.
 #[derive(Clone, Debug, Default)]
