@@ -6,7 +6,7 @@
 
 use crate::grid::{profile, Dims, Setup};
 use crate::lattice::LatticeKind;
-use crate::physics::params::{Collision, LatticeParams, ViscosityBlend};
+use crate::physics::params::LatticeParams;
 use crate::solver::{make_solver, Backend};
 use serde::Serialize;
 use std::time::Instant;
@@ -29,22 +29,7 @@ pub struct LaplaceRow {
 pub fn run(n: usize, lg: LatticeKind, lh: LatticeKind, steps: u64, backend: Backend) -> anyhow::Result<LaplaceRow> {
     let (radius, width, gamma) = (14.0, 5.0, 1e-4);
     let dims = Dims::new(n, n, n);
-    let params = LatticeParams {
-        lattice_g: lg,
-        lattice_h: lh,
-        collision: Collision::Trt,
-        blend: ViscosityBlend::LinearTau,
-        rho_l: 1.0,
-        rho_g: 1e-3,
-        tau_l: 0.8,
-        tau_g: 0.8,
-        mobility: 0.02,
-        width,
-        sigma: gamma,
-        accel: [0.0; 3],
-        force_density: [0.0; 3],
-        contact_angles: vec![],
-    };
+    let params = LatticeParams { mobility: 0.02, width, sigma: gamma, ..super::drop_params(lg, lh) };
     let c = n as f64 / 2.0;
     let dist = |k: usize| {
         let [x, y, z] = dims.coords(k);

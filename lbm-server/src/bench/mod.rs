@@ -53,9 +53,10 @@ pub struct BenchReport {
     pub cases: Vec<BenchCase>,
 }
 
-pub fn drop_setup(n: usize, lg: LatticeKind, lh: LatticeKind) -> Setup {
-    let dims = Dims::new(n, n, n);
-    let params = LatticeParams {
+/// The benchmarks' fluid: TRT, density ratio 1000, tau 0.8 in both phases, W = 4,
+/// M = 0.05, gamma = 1e-3, no wetting solids.
+pub fn drop_params(lg: LatticeKind, lh: LatticeKind) -> LatticeParams {
+    LatticeParams {
         lattice_g: lg,
         lattice_h: lh,
         collision: Collision::Trt,
@@ -70,7 +71,12 @@ pub fn drop_setup(n: usize, lg: LatticeKind, lh: LatticeKind) -> Setup {
         accel: [0.0; 3],
         force_density: [0.0; 3],
         contact_angles: vec![],
-    };
+    }
+}
+
+pub fn drop_setup(n: usize, lg: LatticeKind, lh: LatticeKind) -> Setup {
+    let dims = Dims::new(n, n, n);
+    let params = drop_params(lg, lh);
     let c = n as f64 / 2.0;
     let r = n as f64 / 4.0;
     let phi = (0..dims.count())

@@ -190,8 +190,8 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let (lg, lh) = (Lattice::new(setup.params.lattice_g), Lattice::new(setup.params.lattice_h));
         let s0g = |k: usize, i: usize| T::of(lg.w[i] * setup.pstar[k] + lg.gamma(i, setup.velocity[k]) - lg.w[i]);
         let s0h = |k: usize, i: usize| T::pop(T::of(setup.phi[k] * lh.gamma(i, setup.velocity[k])));
-        s.g = s.unstream_all(&s0g);
-        s.h = s.unstream_all_h(&s0h);
+        s.g = s.unstream_all::<T, G>(&s0g, &|v, p, i, src| v - T::of(s.wall_g(p, i, src)));
+        s.h = s.unstream_all::<T::Pop, H>(&s0h, &|v, _, i, src| s.ratio_h(i, src).map_or(v, |r| T::pop_scale(v, T::of(1.0 / r))));
         s.refresh_ghosts();
         s.update_phi();
         s
@@ -299,49 +299,26 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         }
     }
 
-    /// A whole g array holding incoming populations `s(node, direction)` (setup).
-    fn unstream_all(&self, s: &(dyn Fn(usize, usize) -> T + Sync)) -> Vec<T> {
-        let (plane, nx) = (self.plane_len(), self.dims.nx);
-        let mut out = vec![T::default(); self.dims.nz * kernel::block(G::Q, nx, self.dims.ny)];
-        out.par_chunks_mut(kernel::block(G::Q, nx, self.dims.ny)).enumerate().for_each(|(z, chunk)| {
-            for j in 0..G::Q {
+    /// A whole array of lattice S holding incoming populations `s(node, direction)`, with
+    /// `unbounce(value, fluid node, direction, solid)` undoing the bounce-back terms where a
+    /// population arrives from a solid (the setup).
+    fn unstream_all<X: Copy + Default + Send + Sync, S: Stencil>(
+        &self,
+        s: &(dyn Fn(usize, usize) -> X + Sync),
+        unbounce: &(dyn Fn(X, usize, usize, usize) -> X + Sync),
+    ) -> Vec<X> {
+        let (plane, nx, ny) = (self.plane_len(), self.dims.nx, self.dims.ny);
+        let mut out = vec![X::default(); self.dims.nz * kernel::block(S::Q, nx, ny)];
+        out.par_chunks_mut(kernel::block(S::Q, nx, ny)).enumerate().for_each(|(z, chunk)| {
+            for j in 0..S::Q {
                 for r in 0..plane {
                     let p = z * plane + r;
                     if !self.is_fluid(p) {
                         continue;
                     }
-                    let (t, i, bounced) = self.reader(G::E[j], G::OPP[j], j, p);
-                    let mut v = s(t, i);
-                    if bounced {
-                        let src = self.dims.neighbour(p, G::E[j]);
-                        v -= T::of(self.wall_g(p, i, src));
-                    }
-                    chunk[kernel::local(G::Q, j, r, nx)] = v;
-                }
-            }
-        });
-        out
-    }
-
-    fn unstream_all_h(&self, s: &(dyn Fn(usize, usize) -> T::Pop + Sync)) -> Vec<T::Pop> {
-        let (plane, nx) = (self.plane_len(), self.dims.nx);
-        let mut out = vec![T::Pop::default(); self.dims.nz * kernel::block(H::Q, nx, self.dims.ny)];
-        out.par_chunks_mut(kernel::block(H::Q, nx, self.dims.ny)).enumerate().for_each(|(z, chunk)| {
-            for j in 0..H::Q {
-                for r in 0..plane {
-                    let p = z * plane + r;
-                    if !self.is_fluid(p) {
-                        continue;
-                    }
-                    let (t, i, bounced) = self.reader(H::E[j], H::OPP[j], j, p);
-                    let mut v = s(t, i);
-                    if bounced {
-                        let src = self.dims.neighbour(p, H::E[j]);
-                        if let Some(ratio) = self.ratio_h(i, src) {
-                            v = T::pop_scale(v, T::of(1.0 / ratio));
-                        }
-                    }
-                    chunk[kernel::local(H::Q, j, r, nx)] = v;
+                    let (t, i, bounced) = self.reader(S::E[j], S::OPP[j], j, p);
+                    let v = s(t, i);
+                    chunk[kernel::local(S::Q, j, r, nx)] = if bounced { unbounce(v, p, i, self.dims.neighbour(p, S::E[j])) } else { v };
                 }
             }
         });
