@@ -66,25 +66,27 @@ fn one_shift_moves_a_drop_surface_by_dxi() {
 }
 
 #[test]
-fn gpu_shift_matches_cpu() {
-    if backend() != Backend::Gpu {
-        return;
-    }
+fn shift_agrees_on_every_engine() {
+    // The WGSL kernels (lavapipe where there is no GPU) and the f32 CPU engine against the
+    // f64 oracle after a shift taken at an odd step (the GPU's AA parity must not matter).
     let n = 16;
     let p = params(100.0);
     let mut setup = sphere_setup(Dims::new(n, n, n), p, [7.5, 8.0, 8.5], 5.0, true);
     paint(&mut setup, &[Sphere::new([3.0, 8.0, 8.0], 2.5, 0)]);
-    let mut cpu = make_solver(&setup, Backend::Cpu).unwrap();
-    let mut gpu = make_solver(&setup, Backend::Gpu).unwrap();
-    for s in [&mut cpu, &mut gpu] {
-        s.advance(5).unwrap(); // an odd step: the shift must not care about the AA parity
+    let run = |b: Backend| {
+        let mut s = make_solver(&setup, b).unwrap_or_else(|e| panic!("{b:?}: {e:#}"));
+        s.advance(5).unwrap();
         s.shift_interface(-0.25).unwrap();
         s.advance(20).unwrap();
+        s.fields().unwrap()
+    };
+    let reference = run(Backend::Reference);
+    for b in [Backend::Gpu, Backend::Cpu] {
+        let f = run(b);
+        let worst = (0..f.phi.len()).map(|k| (f.phi[k] - reference.phi[k]).abs()).fold(0.0, f64::max);
+        println!("{b:?}: max |phi - phi_reference| = {worst:.2e}");
+        assert!(worst < 1e-5, "{b:?} differs from the reference by {worst} in phi after a shift");
     }
-    let (a, b) = (cpu.fields().unwrap(), gpu.fields().unwrap());
-    let worst = (0..a.phi.len()).map(|k| (a.phi[k] - b.phi[k]).abs()).fold(0.0, f64::max);
-    println!("max |phi_cpu - phi_gpu| = {worst:.2e}");
-    assert!(worst < 1e-5, "GPU and CPU differ by {worst} in phi after a shift");
 }
 
 /// A simple cubic cell of 8 grains (radius 6.5 in a 28^3 periodic box, centres 14 apart:

@@ -306,7 +306,7 @@ pub fn phase<T: Real, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Span, hlinks: &[L
     let (y, x0) = (r0 / nx, r0 % nx);
     let hb = block(H::Q, nx, ctx.ny);
     let hown = &ctx.h[z * hb..(z + 1) * hb];
-    let hin = incoming::<T::Pop, H>((nx, ctx.ny, ctx.nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T>(hown, &hlinks[sp.gl_h()], o));
+    let hin = incoming::<T::Pop, H>((nx, ctx.ny, ctx.nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T>(hown, &hlinks[sp.h_links()], o));
     let sum = &mut sc.hsum[..len];
     sum.copy_from_slice(hin[0]);
     for hi in hin.iter().take(H::Q).skip(1) {
@@ -325,10 +325,10 @@ pub fn phase<T: Real, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Span, hlinks: &[L
 }
 
 impl Span {
-    fn gl_g(&self) -> std::ops::Range<usize> {
+    fn g_links(&self) -> std::ops::Range<usize> {
         self.gl[0] as usize..self.gl[1] as usize
     }
-    fn gl_h(&self) -> std::ops::Range<usize> {
+    fn h_links(&self) -> std::ops::Range<usize> {
         self.hl[0] as usize..self.hl[1] as usize
     }
 }
@@ -367,7 +367,7 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
         }
     }
     let gown = &ctx.g[z * gb..(z + 1) * gb];
-    let gs = incoming::<T, G>((nx, ny, nz), ctx.g, (z, y, x0, len), sp.gmask, &mut sc.g, |o| bounce_g::<T>(gown, &glinks[sp.gl_g()], o));
+    let gs = incoming::<T, G>((nx, ny, nz), ctx.g, (z, y, x0, len), sp.gmask, &mut sc.g, |o| bounce_g::<T>(gown, &glinks[sp.g_links()], o));
 
     // phi of the 3 x 3 rows around this one, with one node of halo on each side.
     const H2: usize = CHUNK + 2;
@@ -570,7 +570,7 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     // the rest population takes the remainder, so the node conserves its phi exactly.
     let hb = block(H::Q, nx, ny);
     let hown = &ctx.h[z * hb..(z + 1) * hb];
-    let hin = incoming::<T::Pop, H>((nx, ny, nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T>(hown, &hlinks[sp.gl_h()], o));
+    let hin = incoming::<T::Pop, H>((nx, ny, nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T>(hown, &hlinks[sp.h_links()], o));
     let (nrx, nry, nrz, lam) = (&mut v.pzz[..len], &mut v.pxy[..len], &mut v.pxz[..len], &mut v.pyz[..len]);
     let eps = t(1e-9);
     let (om, srcf) = (c.omega_phi, one - half * c.omega_phi);

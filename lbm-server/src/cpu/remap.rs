@@ -214,11 +214,11 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             }
             let s = saved.get(&m).expect("every fluid node of the region was read or refilled");
             let (g, h) = (s.g, s.h);
-            for i in 0..G::Q {
-                self.push_g(m, i, g[i]);
+            for (i, &v) in g.iter().enumerate().take(G::Q) {
+                self.push_g(m, i, v);
             }
-            for i in 0..H::Q {
-                self.push_h(m, i, h[i]);
+            for (i, &v) in h.iter().enumerate().take(H::Q) {
+                self.push_h(m, i, v);
             }
         }
         self.refresh_ghosts();

@@ -52,7 +52,7 @@ pub fn grain_setup() -> Setup {
     let mut s = setup(LatticeKind::D3Q19, LatticeKind::D3Q7, Collision::Trt, ViscosityBlend::InverseTau);
     s.params.contact_angles.push(30f64.to_radians());
     paint(&mut s, &[Sphere::new([7.3, 6.4, 8.1], 2.6, 2)]);
-    assert!(s.owner.iter().any(|&o| o == 1));
+    assert!(s.owner.contains(&1));
     s
 }
 
