@@ -28,7 +28,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let asked = lbm_server::solver::Backend::from_env();
     let (backend, why) = asked.resolve();
-    println!("a run uses: {backend:?} ({why}; asked for {asked:?} by --backend or $LBM_BACKEND)");
+    println!("a run uses: {backend:?} ({why}; asked for: {asked:?}, from $LBM_BACKEND or the default; --backend overrides it per run)");
     println!("CPU engine: {} threads (--threads N or $RAYON_NUM_THREADS)", rayon::current_num_threads());
     if backend == lbm_server::solver::Backend::Gpu {
         match lbm_server::gpu::shared_context() {
