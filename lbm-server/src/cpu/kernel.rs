@@ -1,6 +1,7 @@
-//! The CPU update of one span (a run of at most `CHUNK` fluid nodes along x in one row):
-//! gather the incoming populations, collide both distributions, write the results. The
-//! twin of `gpu/shaders/collide.wgsl` and `phase.wgsl`; docs/model.md has the equations.
+//! The CPU update of one span (at most `CHUNK` nodes along x in one row, from a fluid node
+//! to a fluid node): pull the incoming populations, collide both distributions, write the
+//! results. The twin of `gpu/shaders/collide.wgsl` and `phase.wgsl`; docs/model.md has the
+//! equations and the layout.
 //!
 //! Written as array code over the span ("for x in 0..len" innermost, one quantity at a
 //! time) so that the compiler vectorises every line whatever it unrolls; the direction
