@@ -52,6 +52,12 @@ fn parse_kind(s: &str) -> anyhow::Result<LatticeKind> {
     })
 }
 
+/// "G/H", e.g. "D3Q19/D3Q7".
+fn parse_pair(s: &str) -> anyhow::Result<(LatticeKind, LatticeKind)> {
+    let (g, h) = s.split_once('/').ok_or_else(|| anyhow::anyhow!("--lattices: {s:?} is not of the form G/H (e.g. D3Q19/D3Q7)"))?;
+    Ok((parse_kind(g)?, parse_kind(h)?))
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     if !args.bridge.is_empty() {
         anyhow::ensure!(args.bridge.iter().all(|&r| (4.0..=64.0).contains(&r)), "--bridge: radii must be 4 to 64 lu");
@@ -70,8 +76,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.laplace {
         let n = args.sizes.first().copied().unwrap_or(64);
         let pair = args.lattices.first().map(String::as_str).unwrap_or("D3Q19/D3Q7");
-        let (g, h) = pair.split_once('/').ok_or_else(|| anyhow::anyhow!("--lattices: {pair:?} is not of the form G/H (e.g. D3Q19/D3Q7)"))?;
-        let row = lbm_server::bench::laplace::run(n, parse_kind(g)?, parse_kind(h)?, args.steps, backend)?;
+        anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
+        let (g, h) = parse_pair(pair)?;
+        let row = lbm_server::bench::laplace::run(n, g, h, args.steps, backend)?;
         if args.json {
             println!("{}", serde_json::to_string(&row)?);
         } else {
@@ -118,8 +125,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let mut pairs = Vec::new();
     for n in &names {
-        let (g, h) = n.split_once('/').ok_or_else(|| anyhow::anyhow!("--lattices: {n:?} is not of the form G/H (e.g. D3Q19/D3Q7)"))?;
-        pairs.push((parse_kind(g)?, parse_kind(h)?));
+        pairs.push(parse_pair(n)?);
     }
     anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
     let report = lbm_server::bench::run_bench(&sizes, &pairs, args.steps, backend, args.packed)?;

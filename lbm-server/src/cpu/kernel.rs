@@ -44,8 +44,6 @@ pub struct Link<T> {
     pub src: u32,
     pub dst: u32,
     pub scaled: bool,
-    /// Owning grain + 1 of the solid (0: wall or mask).
-    pub owner: u32,
     pub add: T,
 }
 
@@ -299,10 +297,10 @@ fn ghosts<X: Copy>(row: &mut [X], x0: usize, len: usize) {
 }
 
 /// phi at the span's fluid nodes: the sum of their incoming h (an integer sum in fixed
-/// point, so exactly the water the collision conserves). `phi_plane` and `flags_plane` are
-/// this plane's.
-pub fn phase<T: Real, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Span, hlinks: &[Link<T>], sc: &mut Scratch<T>, phi_plane: &mut [T], flags_plane: &[Flag]) {
+/// point, so exactly the water the collision conserves). `phi_plane` is this plane's.
+pub fn phase<T: Real, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Span, hlinks: &[Link<T>], sc: &mut Scratch<T>, phi_plane: &mut [T]) {
     let nx = ctx.nx;
+    let plane = nx * ctx.ny;
     let (r0, len) = (sp.r0 as usize, sp.len as usize);
     let (y, x0) = (r0 / nx, r0 % nx);
     let hb = block(H::Q, nx, ctx.ny);
@@ -317,7 +315,7 @@ pub fn phase<T: Real, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Span, hlinks: &[L
         }
     }
     let out = &mut phi_plane[r0..r0 + len];
-    let fl = &flags_plane[r0..r0 + len];
+    let fl = &ctx.flags[z * plane + r0..z * plane + r0 + len];
     for x in 0..len {
         if fl[x] == FLUID {
             out[x] = T::unpop(sum[x]);

@@ -11,9 +11,9 @@
 //! repaint in `remap.rs`). docs/model.md gives the equations; docs/performance.md the
 //! layout and its measurements.
 //!
-//! **Layout and time step.** Two population copies, structure of arrays in plane-major
-//! order (direction i of node (x, y, z) at ((z Q + i) ny + y) nx + x, x innermost), so that
-//! each rayon task owns the output of its planes. A step is
+//! **Layout and time step.** Two population copies, row-major structure of arrays with
+//! ghost columns (`kernel::local`), x innermost, so that each rayon task owns the output
+//! of its planes. A step is
 //! 1. `collide` (kernel.rs): each fluid node pulls its incoming populations from the
 //!    stored post-collision ones of its upstream neighbours (half-way bounce-back, with the
 //!    moving wall's terms, where that neighbour is solid), collides, and writes its own
@@ -24,8 +24,9 @@
 //! The "incoming" (streamed, pre-collision) populations are the state the model speaks of
 //! between steps (the oracle's and the GPU's natural layout); here they are never stored
 //! but pulled on demand (`pull_g`, `pull_h`), and every operation on the state (shift,
-//! repaint, loads, fields) is written against them. Solid nodes take no time: the kernels
-//! run over spans of fluid nodes only, and links into solids are listed per plane.
+//! repaint, loads, fields) is written against them. The kernels run over spans that cover
+//! each row's fluid hull (`MERGE_GAP`); rows without fluid cost nothing, and links into
+//! solids are listed per plane.
 
 pub mod kernel;
 pub mod real;
@@ -359,7 +360,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                         let src = self.dims.neighbour(n, neg(G::E[i]));
                         if !self.is_fluid(src) {
                             let (from, to) = (kernel::local(G::Q, G::OPP[i], r as usize, nx) as u32, (i * CHUNK + n - n0) as u32);
-                            pl.glinks.push(Link { r, i: i as u8, src: from, dst: to, scaled: false, owner: self.owner[src], add: T::of(self.wall_g(n, i, src)) });
+                            pl.glinks.push(Link { r, i: i as u8, src: from, dst: to, scaled: false, add: T::of(self.wall_g(n, i, src)) });
                         }
                     }
                     for i in 1..H::Q {
@@ -367,7 +368,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                         if !self.is_fluid(src) {
                             let ratio = self.ratio_h(i, src);
                             let (from, to) = (kernel::local(H::Q, H::OPP[i], r as usize, nx) as u32, (i * CHUNK + n - n0) as u32);
-                            pl.hlinks.push(Link { r, i: i as u8, src: from, dst: to, scaled: ratio.is_some(), owner: self.owner[src], add: T::of(ratio.unwrap_or(1.0)) });
+                            pl.hlinks.push(Link { r, i: i as u8, src: from, dst: to, scaled: ratio.is_some(), add: T::of(ratio.unwrap_or(1.0)) });
                         }
                     }
                 }
@@ -390,12 +391,12 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     fn update_phi(&mut self) {
         let (nx, ny, nz) = (self.dims.nx, self.dims.ny, self.dims.nz);
         let plane = nx * ny;
-        let ctx = Ctx { nx, ny, nz, g: &[], h: &self.h, phi: &[], flags: &[], c: &self.c };
+        let ctx = Ctx { nx, ny, nz, g: &[], h: &self.h, phi: &[], flags: &self.flags, c: &self.c };
         let planes = &self.planes;
-        self.phi.par_chunks_mut(plane).zip(self.flags.par_chunks(plane)).enumerate().for_each_init(Scratch::<T>::default, |sc, (z, (phip, fl))| {
+        self.phi.par_chunks_mut(plane).enumerate().for_each_init(Scratch::<T>::default, |sc, (z, phip)| {
             let pl = &planes[z];
             for sp in &pl.spans {
-                kernel::phase::<T, H>(&ctx, z, sp, &pl.hlinks, sc, phip, fl);
+                kernel::phase::<T, H>(&ctx, z, sp, &pl.hlinks, sc, phip);
             }
         });
         if self.ghosts.is_none() {

@@ -59,12 +59,14 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         // and their neighbours, read before anything moves.
         let region: Vec<usize> = if r.is_empty() { Vec::new() } else { self.region(&r) };
         let saved: HashMap<usize, Incoming<T>> = region.iter().filter(|&&m| self.is_fluid(m)).map(|&m| (m, self.incoming(m))).collect();
-        self.rebase();
-        if r.is_empty() {
-            self.update_phi();
-            return Ok(());
+        let rebased = self.rebase();
+        if !r.is_empty() {
+            self.repaint(&r, &region, saved);
         }
-        self.repaint(&r, &region, saved);
+        if rebased || !r.is_empty() {
+            self.refresh_ghosts();
+        }
+        self.update_phi();
         Ok(())
     }
 
@@ -84,10 +86,11 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     }
 
     /// Take the solid map's kinematics; the stored bounce-back terms of every link follow,
-    /// so that each link's incoming population is what it was.
-    fn rebase(&mut self) {
+    /// so that each link's incoming population is what it was. Returns whether any stored
+    /// population changed (the caller refreshes the ghost columns).
+    fn rebase(&mut self) -> bool {
         if self.kin == self.map.grains {
-            return;
+            return false;
         }
         self.kin = self.map.grains.clone();
         let plane = self.plane_len();
@@ -119,7 +122,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                 l.add = T::of(new_ratio);
             }
         });
-        self.refresh_ghosts();
+        true
     }
 
     /// The solid that link (plane z, node r, direction i) of lattice S points into.
@@ -128,7 +131,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         self.dims.neighbour(z * self.plane_len() + r as usize, [-e[0], -e[1], -e[2]])
     }
 
-    /// Apply a repaint: covered nodes leave the books, uncovered nodes are refilled at
+    /// Apply a repaint (the caller then refreshes the ghosts and phi): covered nodes leave the books, uncovered nodes are refilled at
     /// equilibrium with the mean phi and pressure of their fluid neighbours (those not
     /// uncovered themselves; failing those, of the old fluid in the 5^3 box) and the
     /// velocity of the grain surface that left them.
@@ -221,13 +224,11 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                 self.push_h(m, i, v);
             }
         }
-        self.refresh_ghosts();
         let zs: BTreeSet<usize> = region.iter().map(|&m| m / plane).collect();
         let rebuilt: Vec<(usize, super::Plane<T>)> = zs.into_par_iter().map(|z| (z, self.build_plane(z))).collect();
         for (z, pl) in rebuilt {
             self.planes[z] = pl;
         }
         self.boundary = self.map.boundary();
-        self.update_phi();
     }
 }
