@@ -128,32 +128,39 @@ pub struct Ctx<'a, T: Real> {
     pub c: &'a Coeffs<T>,
 }
 
-/// Per-node quantities of a span.
+/// Per-node quantities of a span: what `gradient` and `moments` gather (phi, its gradient
+/// and Laplacian; p*, j, the raw second moment of g), then what `node_fields` makes of them.
 struct Vars<T> {
     phi: [T; CHUNK],
     gx: [T; CHUNK],
     gy: [T; CHUNK],
     gz: [T; CHUNK],
     lap: [T; CHUNK],
-    rho: [T; CHUNK],
-    irho: [T; CHUNK],
     ps: [T; CHUNK],
     jx: [T; CHUNK],
     jy: [T; CHUNK],
     jz: [T; CHUNK],
-    fx: [T; CHUNK],
-    fy: [T; CHUNK],
-    fz: [T; CHUNK],
-    tau: [T; CHUNK],
-    ux: [T; CHUNK],
-    uy: [T; CHUNK],
-    uz: [T; CHUNK],
     pxx: [T; CHUNK],
     pyy: [T; CHUNK],
     pzz: [T; CHUNK],
     pxy: [T; CHUNK],
     pxz: [T; CHUNK],
     pyz: [T; CHUNK],
+    rho: [T; CHUNK],
+    fx: [T; CHUNK],
+    fy: [T; CHUNK],
+    fz: [T; CHUNK],
+    ux: [T; CHUNK],
+    uy: [T; CHUNK],
+    uz: [T; CHUNK],
+    uu: [T; CHUNK],
+    omp: [T; CHUNK],
+    omm: [T; CHUNK],
+    fk: [T; CHUNK],
+    nx: [T; CHUNK],
+    ny: [T; CHUNK],
+    nz: [T; CHUNK],
+    lam: [T; CHUNK],
 }
 
 /// Per-thread work arrays.
@@ -179,25 +186,31 @@ impl<T: Real> Default for Scratch<T> {
                 gy: z,
                 gz: z,
                 lap: z,
-                rho: z,
-                irho: z,
                 ps: z,
                 jx: z,
                 jy: z,
                 jz: z,
-                fx: z,
-                fy: z,
-                fz: z,
-                tau: z,
-                ux: z,
-                uy: z,
-                uz: z,
                 pxx: z,
                 pyy: z,
                 pzz: z,
                 pxy: z,
                 pxz: z,
                 pyz: z,
+                rho: z,
+                fx: z,
+                fy: z,
+                fz: z,
+                ux: z,
+                uy: z,
+                uz: z,
+                uu: z,
+                omp: z,
+                omm: z,
+                fk: z,
+                nx: z,
+                ny: z,
+                nz: z,
+                lam: z,
             }),
             hsum: vec![T::Pop::default(); CHUNK],
             moved: vec![T::Pop::default(); CHUNK],
@@ -350,7 +363,7 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     let c = ctx.c;
     let t = T::of;
     let cs2 = G::CS2;
-    let (zero, half, one) = (T::default(), t(0.5), t(1.0));
+    let (half, one) = (t(0.5), t(1.0));
 
     let gb = block(G::Q, nx, ny);
     if x0 == 0 && matches!(out, Out::Post { .. }) {
@@ -369,7 +382,6 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     let gs = incoming::<T, G>((nx, ny, nz), ctx.g, (z, y, x0, len), sp.gmask, &mut sc.g, |o| bounce_g::<T>(gown, &glinks[sp.g_links()], o));
 
     // phi of the 3 x 3 rows around this one, with one node of halo on each side.
-    const H2: usize = CHUNK + 2;
     for dz in -1i32..=1 {
         for dy in -1i32..=1 {
             let k = ((dz + 1) * 3 + dy + 1) as usize;
@@ -378,126 +390,33 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
         }
     }
     let v = &mut *sc.v;
-    let phi = &mut v.phi[..len];
-    phi.copy_from_slice(&sc.halo[4 * H2 + 1..4 * H2 + 1 + len]);
-    let phi = &*phi;
+    // Moments of g: p*, j and the raw second moment sum_i e e g_i, in one pass.
+    moments::<T, G>(v, &gs, len);
 
     // Directions come in pairs (i, i + 1) of opposites after the rest direction
     // (stencil.rs), so every sum below takes a pair at a time: e_i = -e_(i+1) halves the
     // work of the odd and even parts.
     debug_assert!((1..G::Q).step_by(2).all(|i| G::OPP[i] == i + 1) && (1..H::Q).step_by(2).all(|i| H::OPP[i] == i + 1));
 
-    // Isotropic gradient and Laplacian of phi on the G stencil.
-    let (gx, gy, gz, lap) = (&mut v.gx[..len], &mut v.gy[..len], &mut v.gz[..len], &mut v.lap[..len]);
-    gx.fill(zero);
-    gy.fill(zero);
-    gz.fill(zero);
-    lap.fill(zero);
-    for i in (1..G::Q).step_by(2) {
-        let e = G::E[i];
-        let nb = |e: [i32; 3]| {
-            let o = (((e[2] + 1) * 3 + e[1] + 1) as usize) * H2 + (1 + e[0]) as usize;
-            &sc.halo[o..o + len]
-        };
-        grad_pair([&mut *gx, &mut *gy, &mut *gz, &mut *lap], nb(e), nb([-e[0], -e[1], -e[2]]), phi, e, G::W[i]);
-    }
-    let (ic, l2) = (t(1.0 / cs2), t(2.0 / cs2));
-    for x in 0..len {
-        gx[x] *= ic;
-        gy[x] *= ic;
-        gz[x] *= ic;
-        lap[x] *= l2;
-    }
-    let (gx, gy, gz) = (&*gx, &*gy, &*gz);
-
-    // Moments of g.
-    let (ps, jx, jy, jz) = (&mut v.ps[..len], &mut v.jx[..len], &mut v.jy[..len], &mut v.jz[..len]);
-    ps.copy_from_slice(&gs[0][..len]);
-    jx.fill(zero);
-    jy.fill(zero);
-    jz.fill(zero);
-    for i in (1..G::Q).step_by(2) {
-        moments_pair([&mut *ps, &mut *jx, &mut *jy, &mut *jz], &gs[i][..len], &gs[i + 1][..len], G::E[i]);
-    }
-    let (ps, jx, jy, jz) = (&*ps, &*jx, &*jy, &*jz);
-
-    // Density, relaxation time, chemical potential (paper eqs. 5-6), and the forces
-    // without the viscous one: surface tension, pressure, body.
-    let (rho, irho, tau) = (&mut v.rho[..len], &mut v.irho[..len], &mut v.tau[..len]);
-    for x in 0..len {
-        rho[x] = c.rho_g + phi[x] * c.drho;
-        irho[x] = one / rho[x];
-    }
+    // phi, and its isotropic gradient and Laplacian on the G stencil.
+    gradient::<T, G>(v, sc.halo[..].try_into().expect("halo scratch"), len);
+    // Everything else a node computes from its own moments: density, rates, forces,
+    // velocity, the Allen-Cahn normal.
     match c.blend {
-        ViscosityBlend::LinearTau => {
-            for x in 0..len {
-                let p = phi[x].maxv(zero).minv(one);
-                tau[x] = c.tau_g + p * (c.tau_l - c.tau_g);
-            }
-        }
+        ViscosityBlend::LinearTau => node_fields::<T, G>(v, c, len, |p| c.tau_g + p * (c.tau_l - c.tau_g)),
         ViscosityBlend::InverseTau => {
             let (a, b) = (one / c.tau_g, one / c.tau_l - one / c.tau_g);
-            for x in 0..len {
-                let p = phi[x].maxv(zero).minv(one);
-                tau[x] = one / (a + p * b);
-            }
+            node_fields::<T, G>(v, c, len, |p| one / (a + p * b))
         }
-        ViscosityBlend::LinearDynamic => {
-            for x in 0..len {
-                let p = phi[x].maxv(zero).minv(one);
-                let mu = c.mu_g + p * (c.mu_l - c.mu_g);
-                tau[x] = half + t(3.0) * mu / (c.rho_g + p * c.drho);
-            }
-        }
+        ViscosityBlend::LinearDynamic => node_fields::<T, G>(v, c, len, |p| {
+            let mu = c.mu_g + p * (c.mu_l - c.mu_g);
+            half + t(3.0) * mu / (c.rho_g + p * c.drho)
+        }),
     }
-    let (rho, irho, tau) = (&*rho, &*irho, &*tau);
-    let (fx, fy, fz) = (&mut v.fx[..len], &mut v.fy[..len], &mut v.fz[..len]);
-    let (b4, kap, pd) = (t(4.0) * c.beta, c.kappa, t(cs2) * c.drho);
-    for x in 0..len {
-        let p = phi[x];
-        let mu = b4 * p * (p - one) * (p - half) - kap * lap[x];
-        let s = mu - ps[x] * pd;
-        fx[x] = s * gx[x] + rho[x] * c.accel[0] + c.fden[0];
-        fy[x] = s * gy[x] + rho[x] * c.accel[1] + c.fden[1];
-        fz[x] = s * gz[x] + rho[x] * c.accel[2] + c.fden[2];
-    }
-
-    // Viscous force F_mu = -((tau - 1/2)/tau) (sum_i e e g_neq) . grad rho, the
-    // non-equilibrium part taken at the velocity u0 without F_mu (explicit, local). The
-    // second moment of a pair is e e (neq_i + neq_o), whose equilibrium part is even in e:
-    // 2 w [(e.u)^2 / (2 cs2^2) - u^2 / (2 cs2)] (the rest direction has none).
-    let (ux, uy, uz) = (&mut v.ux[..len], &mut v.uy[..len], &mut v.uz[..len]);
-    let uu = &mut v.lap[..len];
-    for x in 0..len {
-        let s = half * irho[x];
-        ux[x] = jx[x] + fx[x] * s;
-        uy[x] = jy[x] + fy[x] * s;
-        uz[x] = jz[x] + fz[x] * s;
-        uu[x] = ux[x] * ux[x] + uy[x] * uy[x] + uz[x] * uz[x];
-    }
-    let (pxx, pyy, pzz) = (&mut v.pxx[..len], &mut v.pyy[..len], &mut v.pzz[..len]);
-    let (pxy, pxz, pyz) = (&mut v.pxy[..len], &mut v.pxz[..len], &mut v.pyz[..len]);
-    for a in [&mut *pxx, &mut *pyy, &mut *pzz, &mut *pxy, &mut *pxz, &mut *pyz] {
-        a.fill(zero);
-    }
-    let (qa, qb) = (t(1.0 / (cs2 * cs2)), t(1.0 / cs2));
-    for i in (1..G::Q).step_by(2) {
-        let e = G::E[i];
-        second_moment_pair([&mut *pxx, &mut *pyy, &mut *pzz, &mut *pxy, &mut *pxz, &mut *pyz], &gs[i][..len], &gs[i + 1][..len], ps, [&*ux, &*uy, &*uz], uu, e, t(2.0 * G::W[i]), (qa, qb));
-    }
-    for x in 0..len {
-        let k = -(tau[x] - half) / tau[x] * c.drho;
-        let (gxv, gyv, gzv) = (gx[x], gy[x], gz[x]);
-        fx[x] += k * (pxx[x] * gxv + pxy[x] * gyv + pxz[x] * gzv);
-        fy[x] += k * (pxy[x] * gxv + pyy[x] * gyv + pyz[x] * gzv);
-        fz[x] += k * (pxz[x] * gxv + pyz[x] * gyv + pzz[x] * gzv);
-        let s = half * irho[x];
-        ux[x] = jx[x] + fx[x] * s;
-        uy[x] = jy[x] + fy[x] * s;
-        uz[x] = jz[x] + fz[x] * s;
-        uu[x] = ux[x] * ux[x] + uy[x] * uy[x] + uz[x] * uz[x];
-    }
-    let (fx, fy, fz, ux, uy, uz, uu) = (&*fx, &*fy, &*fz, &*ux, &*uy, &*uz, &*uu);
+    let v = &*v;
+    let (phi, ps, rho, uu) = (&v.phi[..len], &v.ps[..len], &v.rho[..len], &v.uu[..len]);
+    let (ux, uy, uz, fx, fy, fz) = (&v.ux[..len], &v.uy[..len], &v.uz[..len], &v.fx[..len], &v.fy[..len], &v.fz[..len]);
+    let (omp, omm, fk) = (&v.omp[..len], &v.omm[..len], &v.fk[..len]);
 
     let (post_g, post_h) = match out {
         Out::Macro(f) => {
@@ -514,23 +433,7 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     // w (e.F) / (rho cs2) with the factor (1 - w-/2) of the odd-moment rate. For a pair the
     // symmetric part of neq is (g_i + g_o)/2 - w p* - w [(e.u)^2 / (2 cs2^2) - u^2 / (2 cs2)],
     // the antisymmetric part (g_i - g_o)/2 - w (e.u) / cs2.
-    let (omp, omm, fk) = (&mut v.pxx[..len], &mut v.pyy[..len], &mut v.pzz[..len]);
-    for x in 0..len {
-        omp[x] = one / tau[x];
-    }
-    if c.trt {
-        // physics::params::trt_tau_minus.
-        for x in 0..len {
-            let tm = half + t(3.0 / 16.0) / (tau[x] - half);
-            omm[x] = one / tm;
-        }
-    } else {
-        omm.copy_from_slice(omp);
-    }
-    for x in 0..len {
-        fk[x] = (one - half * omm[x]) * irho[x];
-    }
-    let (omp, omm, fk) = (&*omp, &*omm, &*fk);
+    let (qa, qb) = (t(1.0 / (cs2 * cs2)), t(1.0 / cs2));
     {
         let row = local(G::Q, 0, y * nx, nx) - 1;
         let row = &mut post_g[row..row + nx + 2];
@@ -570,17 +473,8 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     let hb = block(H::Q, nx, ny);
     let hown = &ctx.h[z * hb..(z + 1) * hb];
     let hin = incoming::<T::Pop, H>((nx, ny, nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T>(hown, &hlinks[sp.h_links()], o));
-    let (nrx, nry, nrz, lam) = (&mut v.pzz[..len], &mut v.pxy[..len], &mut v.pxz[..len], &mut v.pyz[..len]);
-    let eps = t(1e-9);
-    let (om, srcf) = (c.omega_phi, one - half * c.omega_phi);
-    for x in 0..len {
-        let gn = (gx[x] * gx[x] + gy[x] * gy[x] + gz[x] * gz[x]).sqrt();
-        let inv = if gn > eps { one / gn } else { zero };
-        nrx[x] = gx[x] * inv;
-        nry[x] = gy[x] * inv;
-        nrz[x] = gz[x] * inv;
-        lam[x] = srcf * c.four_over_w * phi[x] * (one - phi[x]);
-    }
+    let (nrx, nry, nrz, lam) = (&v.nx[..len], &v.ny[..len], &v.nz[..len], &v.lam[..len]);
+    let om = c.omega_phi;
     let hsum = &mut sc.hsum[..len];
     let moved = &mut sc.moved[..len];
     hsum.copy_from_slice(&hin[0][..len]);
@@ -595,8 +489,8 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
             (&mut rowi[x0 + 1..x0 + 1 + len], &mut rowo[x0 + 1..x0 + 1 + len], &mut *hsum, &mut *moved),
             (hi, ho, phi, uu),
             [ux, uy, uz],
-            [&*nrx, &*nry, &*nrz],
-            &*lam,
+            [nrx, nry, nrz],
+            lam,
             (e, t(H::W[i]), om),
         );
         ghosts(rowi, x0, len);
@@ -613,30 +507,6 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
 
 // The heaviest loops, each in a function of its own: slices passed as arguments are known
 // not to overlap, which lets the compiler vectorise them without run-time alias checks.
-
-#[allow(clippy::too_many_arguments)]
-#[inline(never)]
-fn second_moment_pair<T: Real>(p: [&mut [T]; 6], gi: &[T], go: &[T], ps: &[T], u: [&[T]; 3], uu: &[T], e: [i32; 3], w2: T, (qa, qb): (T, T)) {
-    let t = T::of;
-    let half = t(0.5);
-    let [pxx, pyy, pzz, pxy, pxz, pyz] = p;
-    let len = gi.len();
-    let (go, ps, uu, ux, uy, uz) = (&go[..len], &ps[..len], &uu[..len], &u[0][..len], &u[1][..len], &u[2][..len]);
-    let (pxx, pyy, pzz, pxy, pxz, pyz) = (&mut pxx[..len], &mut pyy[..len], &mut pzz[..len], &mut pxy[..len], &mut pxz[..len], &mut pyz[..len]);
-    let (ex, ey, ez) = (t(e[0] as f64), t(e[1] as f64), t(e[2] as f64));
-    let (exx, eyy, ezz) = (t((e[0] * e[0]) as f64), t((e[1] * e[1]) as f64), t((e[2] * e[2]) as f64));
-    let (exy, exz, eyz) = (t((e[0] * e[1]) as f64), t((e[0] * e[2]) as f64), t((e[1] * e[2]) as f64));
-    for x in 0..len {
-        let eu = ex * ux[x] + ey * uy[x] + ez * uz[x];
-        let n = gi[x] + go[x] - w2 * (ps[x] + half * (eu * eu * qa - uu[x] * qb));
-        pxx[x] += exx * n;
-        pyy[x] += eyy * n;
-        pzz[x] += ezz * n;
-        pxy[x] += exy * n;
-        pxz[x] += exz * n;
-        pyz[x] += eyz * n;
-    }
-}
 
 /// Post-collision g of a pair of opposite directions (see `collide`).
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
@@ -705,35 +575,136 @@ fn h_pair<T: Real, H: Stencil>(
     }
 }
 
+/// Density, relaxation rates (`tau_of` phi), the forces with the viscous one, the
+/// velocity and the Allen-Cahn normal and sharpening factor of a span's nodes, from
+/// `gradient` and `moments`: one pass, every intermediate in registers.
+///
+/// Chemical potential and surface tension: paper eqs. 5-6. Viscous force
+/// F_mu = -((tau - 1/2)/tau) (sum_i e e g_neq) . grad rho, the non-equilibrium second
+/// moment taken at the velocity u0 without F_mu (explicit, local); the equilibrium's is
+/// p* cs2 I + u0 u0 by the fourth-order isotropy of G (`stencil::tests`).
 #[inline(never)]
-fn grad_pair<T: Real>(acc: [&mut [T]; 4], a: &[T], b: &[T], phi: &[T], e: [i32; 3], w: f64) {
+fn node_fields<T: Real, G: Stencil>(v: &mut Vars<T>, c: &Coeffs<T>, len: usize, tau_of: impl Fn(T) -> T) {
     let t = T::of;
-    let [gx, gy, gz, lap] = acc;
-    let len = a.len();
-    let (b, phi, gx, gy, gz, lap) = (&b[..len], &phi[..len], &mut gx[..len], &mut gy[..len], &mut gz[..len], &mut lap[..len]);
-    let (wx, wy, wz, ww, w2) = (t(w * e[0] as f64), t(w * e[1] as f64), t(w * e[2] as f64), t(w), t(2.0 * w));
+    let len = len.min(CHUNK);
+    let (zero, half, one) = (T::default(), t(0.5), t(1.0));
+    let (b4, kap, pd, pc) = (t(4.0) * c.beta, c.kappa, t(G::CS2) * c.drho, t(G::CS2));
+    let (eps, lamf) = (t(1e-9), (one - half * c.omega_phi) * c.four_over_w);
     for x in 0..len {
-        let d = a[x] - b[x];
-        gx[x] += wx * d;
-        gy[x] += wy * d;
-        gz[x] += wz * d;
-        lap[x] += ww * (a[x] + b[x]) - w2 * phi[x];
+        let p = v.phi[x];
+        let (gx, gy, gz) = (v.gx[x], v.gy[x], v.gz[x]);
+        let ps = v.ps[x];
+        let rho = c.rho_g + p * c.drho;
+        let irho = one / rho;
+        let tau = tau_of(p.maxv(zero).minv(one));
+        let mu = b4 * p * (p - one) * (p - half) - kap * v.lap[x];
+        let s = mu - ps * pd;
+        let mut fx = s * gx + rho * c.accel[0] + c.fden[0];
+        let mut fy = s * gy + rho * c.accel[1] + c.fden[1];
+        let mut fz = s * gz + rho * c.accel[2] + c.fden[2];
+        let h = half * irho;
+        let (ux, uy, uz) = (v.jx[x] + fx * h, v.jy[x] + fy * h, v.jz[x] + fz * h);
+        let d = ps * pc;
+        let (pxx, pyy, pzz) = (v.pxx[x] - (d + ux * ux), v.pyy[x] - (d + uy * uy), v.pzz[x] - (d + uz * uz));
+        let (pxy, pxz, pyz) = (v.pxy[x] - ux * uy, v.pxz[x] - ux * uz, v.pyz[x] - uy * uz);
+        let k = -(tau - half) / tau * c.drho;
+        fx += k * (pxx * gx + pxy * gy + pxz * gz);
+        fy += k * (pxy * gx + pyy * gy + pyz * gz);
+        fz += k * (pxz * gx + pyz * gy + pzz * gz);
+        let (ux, uy, uz) = (v.jx[x] + fx * h, v.jy[x] + fy * h, v.jz[x] + fz * h);
+        let omp = one / tau;
+        // physics::params::trt_tau_minus.
+        let omm = if c.trt { one / (half + t(3.0 / 16.0) / (tau - half)) } else { omp };
+        let gn = (gx * gx + gy * gy + gz * gz).sqrt();
+        let inv = if gn > eps { one / gn } else { zero };
+        v.rho[x] = rho;
+        v.fx[x] = fx;
+        v.fy[x] = fy;
+        v.fz[x] = fz;
+        v.ux[x] = ux;
+        v.uy[x] = uy;
+        v.uz[x] = uz;
+        v.uu[x] = ux * ux + uy * uy + uz * uz;
+        v.omp[x] = omp;
+        v.omm[x] = omm;
+        v.fk[x] = (one - half * omm) * irho;
+        v.nx[x] = gx * inv;
+        v.ny[x] = gy * inv;
+        v.nz[x] = gz * inv;
+        v.lam[x] = lamf * p * (one - p);
     }
 }
 
+/// Row length of the phi halo: a span and one node on each side.
+const H2: usize = CHUNK + 2;
+
+/// phi of the span and its isotropic gradient and Laplacian, from the 3 x 3 halo rows: one
+/// pass over the nodes with every direction inside.
 #[inline(never)]
-fn moments_pair<T: Real>(acc: [&mut [T]; 4], gi: &[T], go: &[T], e: [i32; 3]) {
+fn gradient<T: Real, G: Stencil>(v: &mut Vars<T>, halo: &[T; 9 * H2], len: usize) {
     let t = T::of;
-    let [ps, jx, jy, jz] = acc;
-    let len = gi.len();
-    let (go, ps, jx, jy, jz) = (&go[..len], &mut ps[..len], &mut jx[..len], &mut jy[..len], &mut jz[..len]);
-    let (ex, ey, ez) = (t(e[0] as f64), t(e[1] as f64), t(e[2] as f64));
+    let len = len.min(CHUNK);
+    let (ic, l2) = (t(1.0 / G::CS2), t(2.0 / G::CS2));
+    let at = |e: [i32; 3]| (((e[2] + 1) * 3 + e[1] + 1) as usize) * H2 + (1 + e[0]) as usize;
     for x in 0..len {
-        ps[x] += gi[x] + go[x];
-        let d = gi[x] - go[x];
-        jx[x] += ex * d;
-        jy[x] += ey * d;
-        jz[x] += ez * d;
+        let phi = halo[at([0, 0, 0]) + x];
+        let mut m = [T::default(); 4];
+        for k in 0..(G::Q - 1) / 2 {
+            let i = 1 + 2 * k;
+            let e = G::E[i];
+            let w = G::W[i];
+            let (a, b) = (halo[at(e) + x], halo[at([-e[0], -e[1], -e[2]]) + x]);
+            let d = a - b;
+            m[0] += t(w * e[0] as f64) * d;
+            m[1] += t(w * e[1] as f64) * d;
+            m[2] += t(w * e[2] as f64) * d;
+            m[3] += t(w) * (a + b) - t(2.0 * w) * phi;
+        }
+        v.phi[x] = phi;
+        v.gx[x] = m[0] * ic;
+        v.gy[x] = m[1] * ic;
+        v.gz[x] = m[2] * ic;
+        v.lap[x] = m[3] * l2;
+    }
+}
+
+/// p*, j and the raw second moment (xx, yy, zz, xy, xz, yz) of the span's incoming g:
+/// one pass over the nodes with every direction inside, so the sums stay in registers.
+#[inline(never)]
+fn moments<T: Real, G: Stencil>(v: &mut Vars<T>, gs: &[&[T]; QMAX], len: usize) {
+    let t = T::of;
+    let len = len.min(CHUNK);
+    let g: [&[T]; QMAX] = std::array::from_fn(|i| if i < G::Q { &gs[i][..len] } else { &[] });
+    for x in 0..len {
+        let mut m = [T::default(); 10];
+        m[0] = g[0][x];
+        for k in 0..(G::Q - 1) / 2 {
+            let i = 1 + 2 * k;
+            let e = G::E[i];
+            let (ex, ey, ez) = (t(e[0] as f64), t(e[1] as f64), t(e[2] as f64));
+            let (a, b) = (g[i][x], g[i + 1][x]);
+            let (s, d) = (a + b, a - b);
+            m[0] += s;
+            m[1] += ex * d;
+            m[2] += ey * d;
+            m[3] += ez * d;
+            m[4] += ex * ex * s;
+            m[5] += ey * ey * s;
+            m[6] += ez * ez * s;
+            m[7] += ex * ey * s;
+            m[8] += ex * ez * s;
+            m[9] += ey * ez * s;
+        }
+        v.ps[x] = m[0];
+        v.jx[x] = m[1];
+        v.jy[x] = m[2];
+        v.jz[x] = m[3];
+        v.pxx[x] = m[4];
+        v.pyy[x] = m[5];
+        v.pzz[x] = m[6];
+        v.pxy[x] = m[7];
+        v.pxz[x] = m[8];
+        v.pyz[x] = m[9];
     }
 }
 

@@ -118,4 +118,32 @@ mod tests {
         same::<Q19>();
         same::<Q27>();
     }
+
+    /// sum_i w e_a e_b e_c e_d = cs2^2 (d_ab d_cd + d_ac d_bd + d_ad d_bc) to 1e-15, the
+    /// fourth-order isotropy that lets `kernel::collide` take the equilibrium's second moment
+    /// as p* cs2 I + u u (Kruger et al. 2017, eq. 3.60); D3Q7 lacks it and is never G.
+    fn fourth_order_isotropic<S: Stencil>() -> bool {
+        let d = |a: usize, b: usize| if a == b { 1.0 } else { 0.0 };
+        let mut ok = true;
+        for a in 0..3 {
+            for b in 0..3 {
+                for c in 0..3 {
+                    for e in 0..3 {
+                        let m: f64 = (0..S::Q).map(|i| S::W[i] * (S::E[i][a] * S::E[i][b] * S::E[i][c] * S::E[i][e]) as f64).sum();
+                        let want = S::CS2 * S::CS2 * (d(a, b) * d(c, e) + d(a, c) * d(b, e) + d(a, e) * d(b, c));
+                        ok &= (m - want).abs() < 1e-15;
+                    }
+                }
+            }
+        }
+        ok
+    }
+
+    #[test]
+    fn navier_stokes_stencils_are_fourth_order_isotropic() {
+        assert!(fourth_order_isotropic::<Q15>());
+        assert!(fourth_order_isotropic::<Q19>());
+        assert!(fourth_order_isotropic::<Q27>());
+        assert!(!fourth_order_isotropic::<Q7>(), "the check must be able to fail");
+    }
 }
