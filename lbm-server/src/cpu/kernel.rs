@@ -319,19 +319,23 @@ pub fn phase<T: Real, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Span, hlinks: &[L
     let hb = block(H::Q, nx, ctx.ny);
     let hown = &ctx.h[z * hb..(z + 1) * hb];
     let hin = incoming::<T::Pop, H>((nx, ctx.ny, ctx.nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T>(hown, &hlinks[sp.h_links()], o));
-    let sum = &mut sc.hsum[..len];
-    sum.copy_from_slice(hin[0]);
-    for hi in hin.iter().take(H::Q).skip(1) {
-        let hi = &hi[..len];
-        for x in 0..len {
-            sum[x] = T::pop_add(sum[x], hi[x]);
-        }
-    }
-    let out = &mut phi_plane[r0..r0 + len];
-    let fl = &ctx.flags[z * plane + r0..z * plane + r0 + len];
+    phi_sum::<T, H>(&mut phi_plane[r0..r0 + len], &hin, &ctx.flags[z * plane + r0..z * plane + r0 + len]);
+}
+
+/// out = the sum of the incoming h at the fluid nodes (see `phase`); one pass, the sum in a
+/// register.
+#[inline(never)]
+fn phi_sum<T: Real, H: Stencil>(out: &mut [T], hin: &[&[T::Pop]; QMAX], fl: &[Flag]) {
+    let len = out.len().min(CHUNK);
+    let h: [&[T::Pop]; QMAX] = std::array::from_fn(|i| if i < H::Q { &hin[i][..len] } else { &[] });
+    let fl = &fl[..len];
     for x in 0..len {
+        let mut sum = h[0][x];
+        for hi in h.iter().take(H::Q).skip(1) {
+            sum = T::pop_add(sum, hi[x]);
+        }
         if fl[x] == FLUID {
-            out[x] = T::unpop(sum[x]);
+            out[x] = T::unpop(sum);
         }
     }
 }
