@@ -12,6 +12,23 @@ use super::stencil::{Stencil, QMAX};
 use crate::grid::{Flag, FLUID};
 use crate::physics::params::{Collision, LatticeParams, ViscosityBlend};
 
+/// `$body` once for each pair (i, i + 1) of opposite directions of a lattice with `$q`
+/// directions, i = 1, 3, ..: written out, not looped, so that the sums over directions in
+/// the x loops stay in registers for every lattice (LLVM stops unrolling a loop of 13
+/// pairs, and the loop then runs scalar).
+macro_rules! each_pair {
+    ($q:expr, |$i:ident| $body:block) => {
+        each_pair!(@ $q, $i, $body, 0 1 2 3 4 5 6 7 8 9 10 11 12)
+    };
+    (@ $q:expr, $i:ident, $body:block, $($k:literal)*) => {
+        $({
+            const _: () = assert!(QMAX <= 27, "each_pair! covers 13 pairs");
+            let $i: usize = 1 + 2 * $k;
+            if $i < $q $body
+        })*
+    };
+}
+
 /// Longest span the kernel takes at once (its scratch stays in the L1 cache).
 pub const CHUNK: usize = 64;
 
@@ -331,9 +348,9 @@ fn phi_sum<T: Real, H: Stencil>(out: &mut [T], hin: &[&[T::Pop]; QMAX], fl: &[Fl
     let fl = &fl[..len];
     for x in 0..len {
         let mut sum = h[0][x];
-        for hi in h.iter().take(H::Q).skip(1) {
-            sum = T::pop_add(sum, hi[x]);
-        }
+        each_pair!(H::Q, |i| {
+            sum = T::pop_add(sum, T::pop_add(h[i][x], h[i + 1][x]));
+        });
         if fl[x] == FLUID {
             out[x] = T::unpop(sum);
         }
@@ -653,8 +670,7 @@ fn gradient<T: Real, G: Stencil>(v: &mut Vars<T>, halo: &[T; 9 * H2], len: usize
     for x in 0..len {
         let phi = halo[at([0, 0, 0]) + x];
         let mut m = [T::default(); 4];
-        for k in 0..(G::Q - 1) / 2 {
-            let i = 1 + 2 * k;
+        each_pair!(G::Q, |i| {
             let e = G::E[i];
             let w = G::W[i];
             let (a, b) = (halo[at(e) + x], halo[at([-e[0], -e[1], -e[2]]) + x]);
@@ -663,7 +679,7 @@ fn gradient<T: Real, G: Stencil>(v: &mut Vars<T>, halo: &[T; 9 * H2], len: usize
             m[1] += t(w * e[1] as f64) * d;
             m[2] += t(w * e[2] as f64) * d;
             m[3] += t(w) * (a + b) - t(2.0 * w) * phi;
-        }
+        });
         v.phi[x] = phi;
         v.gx[x] = m[0] * ic;
         v.gy[x] = m[1] * ic;
@@ -682,8 +698,7 @@ fn moments<T: Real, G: Stencil>(v: &mut Vars<T>, gs: &[&[T]; QMAX], len: usize) 
     for x in 0..len {
         let mut m = [T::default(); 10];
         m[0] = g[0][x];
-        for k in 0..(G::Q - 1) / 2 {
-            let i = 1 + 2 * k;
+        each_pair!(G::Q, |i| {
             let e = G::E[i];
             let (ex, ey, ez) = (t(e[0] as f64), t(e[1] as f64), t(e[2] as f64));
             let (a, b) = (g[i][x], g[i + 1][x]);
@@ -698,7 +713,7 @@ fn moments<T: Real, G: Stencil>(v: &mut Vars<T>, gs: &[&[T]; QMAX], len: usize) 
             m[7] += ex * ey * s;
             m[8] += ex * ez * s;
             m[9] += ey * ez * s;
-        }
+        });
         v.ps[x] = m[0];
         v.jx[x] = m[1];
         v.jy[x] = m[2];

@@ -135,14 +135,14 @@ pub fn traffic_per_node_step(params: &LatticeParams, backend: crate::solver::Bac
 
 /// Floating-point operations per fluid node and step, counted from kernel.rs (an FMA counts
 /// as two; directions taken in pairs of opposites): per pair of g directions 12 for the
-/// gradient and Laplacian, 9 for the moments, 26 for the non-equilibrium second moment and
-/// 31 for the post-collision pair; per pair of h directions 30 (36 with the quadratic
-/// equilibrium); 110 per node for density, tau, mu, the forces, the velocities, the rates,
-/// the rest direction and the interface normal.
+/// gradient and Laplacian, 21 for p*, j and the raw second moment, 31 for the post-collision
+/// pair; per pair of h directions 30 (36 with the quadratic equilibrium); 126 per node for
+/// density, tau, mu, the forces, the equilibrium's second moment, the velocities, the
+/// rates, the rest direction and the interface normal.
 pub fn flops_per_node_step(params: &LatticeParams) -> u64 {
     let (qg, qh) = (Lattice::new(params.lattice_g).q() as u64, Lattice::new(params.lattice_h).q() as u64);
     let per_h = if params.lattice_h == LatticeKind::D3Q7 { 30 } else { 36 };
-    78 * (qg - 1) / 2 + per_h * (qh - 1) / 2 + 110
+    64 * (qg - 1) / 2 + per_h * (qh - 1) / 2 + 126
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
