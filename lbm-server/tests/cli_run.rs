@@ -135,6 +135,15 @@ fn binary_check_and_bad_scene_exit_codes() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("12 x 12 x 12") && stdout.contains("tau water/air"), "{stdout}");
 
+    // 1,500^3 nodes pass the scene's own limits (u32 node indices) but need ~0.8 TB on the CPU
+    // engine: `check` refuses what `run` would, with the plan's numbers.
+    let huge = dir.path().join("huge.toml");
+    std::fs::write(&huge, TINY.replace("size_m = [12e-6, 12e-6, 10e-6]", "size_m = [1.5e-3, 1.5e-3, 1.5e-3]")).expect("write");
+    let out = std::process::Command::new(exe).args(["check", "--backend", "cpu"]).arg(&huge).output().expect("spawn");
+    assert!(!out.status.success(), "a grid over the host memory passed check");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("huge.toml") && stderr.contains("GiB of host memory"), "{stderr}");
+
     let bad = dir.path().join("bad.toml");
     std::fs::write(&bad, TINY.replace("tau_water = 0.8", "tau_water = 0.4")).expect("write");
     let out = std::process::Command::new(exe)

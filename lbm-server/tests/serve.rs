@@ -297,6 +297,63 @@ fn a_killed_server_ends_the_client_wait_within_5_s() {
     assert_eq!(session_leftovers(&s).expect("list"), Vec::<String>::new());
 }
 
+/// A server stopped with SIGSTOP ends the client's wait within the stall timeout (plus the
+/// wait's slices), naming the stop; a server that works on a long interval for several stall
+/// timeouts is not taken for a stalled one.
+#[test]
+fn a_stopped_server_ends_the_client_wait_and_a_busy_one_does_not() {
+    let s = session("stopserver");
+    let mut server = spawn(&s);
+    let (mut c, acc) = connect(&s, &hello(&s));
+    let acc = acc.expect("accepted");
+    let limit = Duration::from_secs(1);
+    c.set_stall_timeout(limit);
+    let g = states(&CENTRES);
+    // Busy: an interval of several stall timeouts of work answers normally.
+    let busy = StepHeader { session_key: acc.session_key, sequence: 1, advance_s: 3000.0 * acc.dt_s, grain_count: 2, ..Default::default() };
+    let t = Instant::now();
+    let (r, _) = request_with(&mut c, busy, &g);
+    assert_eq!(r.status, Status::Ok as u32, "{}", r.message_text());
+    println!("busy interval answered after {:?} (stall timeout {limit:?})", t.elapsed());
+    // Stopped while it works on the next, long interval.
+    let head = StepHeader { session_key: acc.session_key, sequence: 2, time_s: 3000.0 * acc.dt_s, advance_s: 2e4 * acc.dt_s, grain_count: 2, ..Default::default() };
+    c.step(&head, |i| g[i]).expect("send");
+    std::thread::sleep(Duration::from_millis(300));
+    let pid = server.id().to_string();
+    assert!(Process::new("kill").args(["-STOP", &pid]).status().expect("kill -STOP").success());
+    let t = Instant::now();
+    let r = c.wait_reply(None, &mut no_hook, |_, _| ());
+    let waited = t.elapsed();
+    assert!(Process::new("kill").args(["-CONT", &pid]).status().expect("kill -CONT").success());
+    server.kill().expect("kill");
+    let _ = server.wait();
+    match r {
+        Err(ProtocolError::PeerGone { peer, detail }) => assert!(peer == "lbm-server" && detail.contains("stopped"), "{detail}"),
+        other => panic!("expected PeerGone (stopped), got {other:?}"),
+    }
+    assert!(waited >= limit && waited < limit + Duration::from_secs(2), "noticed after {waited:?}");
+}
+
+/// A second run under a session id in use is refused by name, at either end.
+#[test]
+fn a_session_id_in_use_is_refused_by_name() {
+    let s = session("inuse");
+    let server = spawn(&s);
+    let (mut c, acc) = connect(&s, &hello(&s));
+    acc.expect("accepted");
+    match protocol::transport::ServerLink::open(&s).err() {
+        Some(ProtocolError::SessionInUse { id, role, .. }) => assert_eq!((id.as_str(), role), (s.as_str(), "server")),
+        other => panic!("a second server under {s} was not refused by name: {other:?}"),
+    }
+    match ClientLink::open(&s).err() {
+        Some(e @ ProtocolError::SessionInUse { .. }) => assert!(e.to_string().contains("in use") && e.to_string().contains(&s), "{e}"),
+        other => panic!("a second client under {s} was not refused by name: {other:?}"),
+    }
+    c.goodbye("done", Duration::from_secs(10)).expect("goodbye");
+    let (status, err) = finish(server, Duration::from_secs(10));
+    assert!(status.success(), "{err}");
+}
+
 /// The child half of `a_killed_client_ends_the_server`: connect, ask for a long interval,
 /// and wait to be killed. Not a test of its own (ignored; run only as that child).
 #[test]
@@ -403,7 +460,8 @@ fn served_evaporation_and_water_analysis() {
 }
 
 /// A session resumed from a checkpoint answers the next requests with the same loads, bit for
-/// bit, as the session that went on; a resume at the wrong DEM time is refused with the reason.
+/// bit, as the session that went on; a resume at the wrong DEM time, under a scene with other
+/// physics, or from a corrupted file is refused with the reason.
 #[test]
 fn a_resumed_session_continues_bit_for_bit() {
     use protocol::wire::FLAG_CHECKPOINT;
@@ -462,6 +520,31 @@ fn a_resumed_session_continues_bit_for_bit() {
         other => panic!("a resume at the wrong time was not refused: {other:?}"),
     }
     finish(server, Duration::from_secs(10));
+    let refusal = |h: Hello| -> String {
+        let s = h.session.clone();
+        let server = spawn(&s);
+        let (_c, r) = connect(&s, &h);
+        finish(server, Duration::from_secs(10));
+        match r {
+            Err(ProtocolError::Refused(m)) => m,
+            other => panic!("not refused: {other:?}"),
+        }
+    };
+    // Under a scene with another surface tension: refused, naming the key.
+    let mut other = hello_at(&session("ck-d"), Some((74.0 * dt, 3)));
+    assert!(other.scene_toml.contains("surface_tension_n_m = 0.072"));
+    other.scene_toml = other.scene_toml.replace("surface_tension_n_m = 0.072", "surface_tension_n_m = 0.05");
+    let m = refusal(other);
+    assert!(m.contains("cannot resume") && m.contains("fluid.surface_tension_n_m = 0.072 in the checkpoint, 0.05 now"), "{m}");
+    // One byte flipped in the middle of the file: refused, naming the corrupted bytes.
+    let good = std::fs::read(&ckpt).expect("read the checkpoint");
+    let mut bad = good.clone();
+    let mid = bad.len() / 2;
+    bad[mid] ^= 0x40;
+    std::fs::write(&ckpt, &bad).expect("corrupt the checkpoint");
+    let m = refusal(hello_at(&session("ck-e"), Some((74.0 * dt, 3))));
+    assert!(m.contains("corrupted: bytes") && m.contains("fail their checksum"), "{m}");
+    std::fs::write(&ckpt, &good).expect("restore the checkpoint");
     let (resumed, _) = go("resumed", hello_at(&session("ck-b"), Some((74.0 * dt, 3))), 3..=5, 0);
     assert_eq!((through.len(), resumed.len()), (5, 3));
     for (a, b) in through[2..].iter().zip(&resumed) {

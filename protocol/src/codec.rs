@@ -47,6 +47,22 @@ pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ProtocolError> {
     Ok(value)
 }
 
+/// A value in bincode alone: no magic, no version, no size limit. For files that frame
+/// and check their bytes themselves (lbm-server's checkpoints, which outgrow MAX_MESSAGE).
+pub fn body_bytes<T: Serialize>(value: &T) -> Result<Vec<u8>, ProtocolError> {
+    bincode::serde::encode_to_vec(value, bincode::config::standard()).map_err(|e| ProtocolError::Codec(format!("encoding: {e}")))
+}
+
+/// The value of `body_bytes`, which must fill `bytes` exactly.
+pub fn from_body_bytes<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ProtocolError> {
+    let (value, used) = bincode::serde::decode_from_slice(bytes, bincode::config::standard())
+        .map_err(|e| ProtocolError::Codec(format!("decoding: {e}")))?;
+    if used != bytes.len() {
+        return Err(ProtocolError::Codec(format!("{} trailing bytes after the value", bytes.len() - used)));
+    }
+    Ok(value)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -5,6 +5,11 @@
 pub enum ProtocolError {
     #[error("invalid session id {id:?}: {detail}")]
     BadSession { id: String, detail: String },
+    #[error(
+        "session id {id:?} is in use: the {role} node {node} of another run is alive; give this run another session id, \
+         or end that run first"
+    )]
+    SessionInUse { id: String, role: &'static str, node: String },
     #[error("iceoryx2 failed while {during}: {detail}")]
     Ipc { during: String, detail: String },
     #[error("control message: {0}")]

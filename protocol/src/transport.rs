@@ -8,6 +8,12 @@
 //! (the plugin checks Python's signals and the server child there), and enforces the
 //! caller's deadline. A dead peer's stale shared memory is removed on the spot.
 //!
+//! A peer whose process lives but does not run is reported too (`Watch`): one stopped
+//! (SIGSTOP, a debugger) for `stall_timeout`, or a server that uses no CPU time for that long
+//! while the client waits on it. A slow but live server keeps using CPU, so a long interval
+//! or water analysis is never taken for a stall; a DEM code idle at a prompt between two
+//! exchanges is not stalled either (only its stop counts). Read from /proc (Linux).
+//!
 //! Per-step data are written straight into the loaned shared-memory slice (`step`,
 //! `send_reply`) and read straight from it (`wait_reply`): no serialisation.
 
@@ -29,6 +35,10 @@ type Svc = ipc_threadsafe::Service;
 
 /// Longest sleep between two looks at the peer's liveness and the caller's hook.
 pub const SLICE: Duration = Duration::from_millis(100);
+
+/// How long a peer may stay stopped, or a server busy without CPU time, before the wait on
+/// it ends: `LBMDEM_STALL_TIMEOUT_S` (seconds), else this; `set_stall_timeout` on either end.
+pub const STALL_TIMEOUT: Duration = Duration::from_secs(60);
 
 /// A caller's check between wait slices (signals, a child process); an error ends the wait.
 pub type Hook<'a> = &'a mut dyn FnMut() -> Result<(), ProtocolError>;
@@ -55,12 +65,20 @@ pub fn quiet_logs() {
 
 /// State of the node named `name`, removing its stale resources if it is dead.
 pub fn node_state(name: &str) -> Result<PeerState, ProtocolError> {
+    Ok(lookup(name)?.0)
+}
+
+/// `node_state`, and the process id of a live node.
+fn lookup(name: &str) -> Result<(PeerState, Option<i32>), ProtocolError> {
+    use iceoryx2::node::NodeView;
     let mut state = PeerState::Absent;
+    let mut pid = None;
     Node::<Svc>::list(Config::global_config(), |n| {
         let named = |d: &Option<iceoryx2::node::NodeDetails>| d.as_ref().is_some_and(|d| d.name().as_str() == name);
         match n {
-            NodeState::Alive(v) if named(iceoryx2::node::NodeView::details(&v)) => {
+            NodeState::Alive(v) if named(v.details()) => {
                 state = PeerState::Alive;
+                pid = v.id().pid::<Svc>().ok().map(|p| p.value());
                 CallbackProgression::Stop
             }
             NodeState::Dead(v) if named(iceoryx2::node::NodeView::details(&v)) => {
@@ -73,7 +91,37 @@ pub fn node_state(name: &str) -> Result<PeerState, ProtocolError> {
         }
     })
     .map_err(|e| ipc("listing nodes", e))?;
-    Ok(state)
+    Ok((state, pid))
+}
+
+/// A process's scheduler state (R, S, D, T, ...) and CPU time used (clock ticks), from
+/// /proc/PID/stat; None where that cannot be read.
+fn process_stat(pid: i32) -> Option<(char, u64)> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The command name (field 2) is in parentheses and may hold spaces: count after it.
+    let rest = &text[text.rfind(')')? + 1..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let state = f.first()?.chars().next()?;
+    let (utime, stime) = (f.get(11)?.parse::<u64>().ok()?, f.get(12)?.parse::<u64>().ok()?);
+    Some((state, utime + stime))
+}
+
+/// What a wait has seen of the peer's process (see the module comment).
+#[derive(Default)]
+struct Watch {
+    stopped_since: Option<Instant>,
+    cpu: Option<(u64, Instant)>,
+}
+
+/// The stall timeout from the environment, or the default.
+fn stall_timeout_from_env() -> Result<Duration, ProtocolError> {
+    match std::env::var("LBMDEM_STALL_TIMEOUT_S") {
+        Err(_) => Ok(STALL_TIMEOUT),
+        Ok(v) => match v.trim().parse::<f64>() {
+            Ok(s) if s > 0.0 && s.is_finite() => Ok(Duration::from_secs_f64(s)),
+            _ => Err(ProtocolError::Unexpected(format!("LBMDEM_STALL_TIMEOUT_S={v:?} is not a positive number of seconds"))),
+        },
+    }
 }
 
 /// Whether anything of `session` is left in shared memory: a node of either side (alive or
@@ -187,6 +235,10 @@ struct Common {
     woken: Listener<Svc>,
     /// Whether the peer's node has been seen alive (before that, absent means "not yet").
     peer_seen: bool,
+    /// The peer's process, once its node was seen alive.
+    peer_pid: Option<i32>,
+    stall_timeout: Duration,
+    watch: Watch,
 }
 
 /// Which end of a session.
@@ -209,6 +261,11 @@ impl Common {
         // The server handles SIGINT/SIGTERM (a wait ends with `Interrupted`); the client
         // installs no handler, so that its host (Python) keeps its own.
         let signals = if server { SignalHandlingMode::HandleTerminationRequests } else { SignalHandlingMode::Disabled };
+        // A second run under the same id would otherwise fail inside iceoryx2 (a service
+        // allows one publisher per end) with a message that names neither.
+        if node_state(&own)? == PeerState::Alive {
+            return Err(ProtocolError::SessionInUse { id: session.into(), role: if server { "server" } else { "client" }, node: own });
+        }
         let node = make_node(&own, signals)?;
         let (out, inn) = if server {
             (Channel::ControlReply, Channel::ControlRequest)
@@ -229,6 +286,9 @@ impl Common {
             wake_peer,
             woken,
             peer_seen: false,
+            peer_pid: None,
+            stall_timeout: stall_timeout_from_env()?,
+            watch: Watch::default(),
         })
     }
 
@@ -259,20 +319,56 @@ impl Common {
             return Err(ProtocolError::Interrupted);
         }
         hook()?;
-        match node_state(&self.peer_node)? {
-            PeerState::Alive => self.peer_seen = true,
-            PeerState::Dead => {
+        match lookup(&self.peer_node)? {
+            (PeerState::Alive, pid) => {
+                self.peer_seen = true;
+                self.peer_pid = pid.or(self.peer_pid);
+                if let Some(detail) = self.stalled() {
+                    return Err(ProtocolError::PeerGone { peer: self.peer, detail });
+                }
+            }
+            (PeerState::Dead, _) => {
                 return Err(ProtocolError::PeerGone {
                     peer: self.peer,
                     detail: format!("its process died (node {} is dead; its shared memory was removed)", self.peer_node),
                 })
             }
-            PeerState::Absent if self.peer_seen => {
+            (PeerState::Absent, _) if self.peer_seen => {
                 return Err(ProtocolError::PeerGone { peer: self.peer, detail: format!("node {} closed", self.peer_node) })
             }
-            PeerState::Absent => {}
+            (PeerState::Absent, _) => {}
         }
         Ok(())
+    }
+
+    /// Why the live peer counts as stalled, if it does (see the module comment).
+    fn stalled(&mut self) -> Option<String> {
+        let pid = self.peer_pid?;
+        let (state, cpu) = process_stat(pid)?;
+        let (now, limit) = (Instant::now(), self.stall_timeout);
+        if matches!(state, 'T' | 't') {
+            let since = *self.watch.stopped_since.get_or_insert(now);
+            return (now - since >= limit).then(|| {
+                format!(
+                    "its process (pid {pid}) has been stopped for {:.1} s (SIGSTOP, or a debugger); `kill -CONT {pid}` continues it",
+                    limit.as_secs_f64()
+                )
+            });
+        }
+        self.watch.stopped_since = None;
+        // Only the server owes an answer whenever the other side waits on it.
+        if self.peer != "lbm-server" {
+            return None;
+        }
+        match self.watch.cpu {
+            Some((used, since)) if used == cpu => (now - since >= limit).then(|| {
+                format!("its process (pid {pid}) has used no CPU time for {:.1} s while its answer is due (deadlocked?)", limit.as_secs_f64())
+            }),
+            _ => {
+                self.watch.cpu = Some((cpu, now));
+                None
+            }
+        }
     }
 
     /// Wait until `poll` yields, the deadline passes, or the peer dies.
@@ -285,6 +381,7 @@ impl Common {
     ) -> Result<T, ProtocolError> {
         let start = Instant::now();
         let mut checked = Instant::now();
+        self.watch = Watch::default();
         loop {
             if let Some(v) = poll(self)? {
                 return Ok(v);
@@ -334,6 +431,12 @@ pub struct ServerLink {
 }
 
 impl ServerLink {
+    /// How long the peer may stay stopped (or, the server, busy without CPU time) before a
+    /// wait on it ends with `PeerGone` (default `STALL_TIMEOUT` or $LBMDEM_STALL_TIMEOUT_S).
+    pub fn set_stall_timeout(&mut self, limit: Duration) {
+        self.common.stall_timeout = limit;
+    }
+
     /// Create the server's node and ports. SIGINT/SIGTERM end a wait with `Interrupted`.
     pub fn open(session: &str) -> Result<ServerLink, ProtocolError> {
         let common = Common::open(session, Role::Server)?;
@@ -431,6 +534,12 @@ pub struct ClientLink {
 }
 
 impl ClientLink {
+    /// How long the peer may stay stopped (or, the server, busy without CPU time) before a
+    /// wait on it ends with `PeerGone` (default `STALL_TIMEOUT` or $LBMDEM_STALL_TIMEOUT_S).
+    pub fn set_stall_timeout(&mut self, limit: Duration) {
+        self.common.stall_timeout = limit;
+    }
+
     /// Create the client's node and ports; the server may start before or after. iceoryx2
     /// installs no signal handler here, so the host (Python) keeps its own.
     pub fn open(session: &str) -> Result<ClientLink, ProtocolError> {

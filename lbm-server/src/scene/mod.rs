@@ -5,6 +5,7 @@
 //! builds the solid map and the initial phase field.
 
 pub mod error;
+pub mod fingerprint;
 pub mod geometry;
 pub mod grains;
 pub mod numbers;

@@ -200,6 +200,14 @@ impl Session {
         if (ck.dx_m / u.dx_m - 1.0).abs() > 1e-12 || (ck.dt_s / u.dt_s - 1.0).abs() > 1e-12 {
             return Err(what(format!("its dx, dt = {}, {} s, the scene's {}, {} s", ck.dx_m, ck.dt_s, u.dx_m, u.dt_s)));
         }
+        let differ = crate::scene::fingerprint::differences(&ck.scene, &crate::scene::fingerprint::of(&scene.file));
+        if !differ.is_empty() {
+            return Err(what(format!(
+                "the scene differs from the one it was written under, in what shapes the fluid: {} (a resume may change only \
+                 [output], [guards] and the initial [[water]])",
+                differ.join("; ")
+            )));
+        }
         if ck.ids != ids {
             return Err(what("its grains are not the hello's (ids or order differ)".into()));
         }
@@ -220,13 +228,13 @@ impl Session {
     pub fn checkpoint(&mut self) -> anyhow::Result<Checkpoint> {
         let d = self.scene.dims();
         Ok(Checkpoint {
-            format: checkpoint::FORMAT,
             dims: [d.nx, d.ny, d.nz],
             dx_m: self.scene.units.dx_m,
             dt_s: self.scene.units.dt_s,
             t0_s: self.t0_s,
             origin_m: self.origin_m,
             ids: self.ids.clone(),
+            scene: crate::scene::fingerprint::of(&self.scene.file),
             initial_water: self.initial_water,
             shift: self.shift,
             solver: self.solver.save_state()?,
