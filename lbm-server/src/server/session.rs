@@ -381,6 +381,32 @@ impl Session {
     /// time) and an error from it stops the work: a dead client must not leave its server
     /// computing a long interval.
     pub fn advance(&mut self, start: &[Sphere], target: u64, alive: &mut dyn FnMut() -> Result<(), String>) -> Result<u64, String> {
+        // Chunks grow while they take less than half of CHUNK_S and shrink above twice that.
+        let mut by_wall_time = |took: f64, chunk: u64| {
+            if took < 0.5 * CHUNK_S {
+                chunk * 2
+            } else if took > 2.0 * CHUNK_S && chunk > 1 {
+                chunk / 2
+            } else {
+                chunk
+            }
+        };
+        self.advance_in_chunks(start, target, alive, &mut by_wall_time)
+    }
+
+    /// `advance`, with the next chunk's length from `next_chunk(seconds the last took, its
+    /// length)`. The fluid does not depend on the chunks, which only decide when `alive` is
+    /// asked: the grains move in groups of steps counted from the interval's start, and a
+    /// chunk that ends inside a group leaves the grains where that group puts them. (With
+    /// groups cut by the wall-time chunks, two runs of one scene, an uninterrupted and a
+    /// resumed one, moved their grains at different steps.)
+    fn advance_in_chunks(
+        &mut self,
+        start: &[Sphere],
+        target: u64,
+        alive: &mut dyn FnMut() -> Result<(), String>,
+        next_chunk: &mut dyn FnMut(f64, u64) -> u64,
+    ) -> Result<u64, String> {
         let from = self.solver.step_count();
         let n = target - from;
         let failed = |what: &str, step: u64, e: anyhow::Error| format!("{what} at LBM step {step}: {e:#}");
@@ -405,13 +431,14 @@ impl Session {
             }
             let t = Instant::now();
             if moving {
-                // The grains go to centre + v j at the end of each group of steps; a group is
-                // short enough that no centre moves more than MOVE_PER_GROUP_LU in it.
+                // In the group [g0, g1) the grains stand at centre + v g1; a group is short
+                // enough that no centre moves more than MOVE_PER_GROUP_LU in it.
                 let mut j = done;
                 while j < done + k {
-                    let hi = (j + group).min(done + k);
-                    let at = crate::scene::grains::at_step(start, &self.scene.geometry, hi);
-                    self.solver.set_grains(&at).map_err(|e| failed("moving the grains", from + hi, e))?;
+                    let g1 = ((j / group + 1) * group).min(n);
+                    let at = crate::scene::grains::at_step(start, &self.scene.geometry, g1);
+                    self.solver.set_grains(&at).map_err(|e| failed("moving the grains", from + j, e))?;
+                    let hi = g1.min(done + k);
                     self.solver.advance(hi - j).map_err(|e| failed("advancing", from + j, e))?;
                     j = hi;
                 }
@@ -419,12 +446,7 @@ impl Session {
                 self.solver.advance(k).map_err(|e| failed("advancing", from + done, e))?;
             }
             done += k;
-            let took = t.elapsed().as_secs_f64();
-            if took < 0.5 * CHUNK_S {
-                chunk *= 2;
-            } else if took > 2.0 * CHUNK_S && chunk > 1 {
-                chunk /= 2;
-            }
+            chunk = next_chunk(t.elapsed().as_secs_f64(), chunk).max(1);
             if done < n {
                 alive()?;
             }
@@ -555,6 +577,59 @@ pub fn implausible_load(table: &GrainTable, ids: &[u64], p_ref_pa: f64) -> Optio
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The fluid after an interval with a moving grain does not depend on how the interval
+    /// was cut into chunks (which follow the wall time): loads and diagnostics agree bit for
+    /// bit between chunks of 1, 7 and 64 steps.
+    #[test]
+    fn moving_grains_do_not_depend_on_the_chunks() {
+        let scene = r#"
+[domain]
+size_m = [200e-6, 160e-6, 160e-6]
+dx_m = 10e-6
+[fluid]
+surface_tension_n_m = 0.072
+[fluid.water]
+density_kg_m3 = 1000.0
+kinematic_viscosity_m2_s = 4e-5
+[fluid.air]
+density_kg_m3 = 1.2
+kinematic_viscosity_m2_s = 1.5e-5
+[[water]]
+shape = "sphere"
+centre_m = [100e-6, 80e-6, 80e-6]
+radius_m = 45e-6
+kind = "drop"
+[[materials]]
+contact_angle_deg = 30
+"#;
+        let grain = |id: u64, x: f64, v: f64| protocol::handshake::GrainSpec {
+            id,
+            radius_m: 35e-6,
+            material: 0,
+            position_m: [x, 80e-6, 80e-6],
+            velocity_m_s: [v, 0.0, 0.0],
+            angular_velocity_rad_s: [0.0; 3],
+        };
+        let hello = Hello::new("chunks", "test", scene.into(), vec![grain(1, 55e-6, 0.02), grain(2, 145e-6, -0.02)]);
+        let run = |policy: u64| {
+            let mut s = Session::open(&hello, Backend::Cpu, 1).expect("session");
+            let mut start = s.scene.grains.clone();
+            for (g, spec) in start.iter_mut().zip(&hello.grains) {
+                g.velocity = s.scene.units.to_lattice3(Quantity::Velocity, spec.velocity_m_s);
+            }
+            let target = s.solver.step_count() + 150;
+            s.advance_in_chunks(&start, target, &mut || Ok(()), &mut |_, _| policy).expect("advance");
+            let loads: Vec<([f64; 3], [f64; 3])> = s.solver.grain_loads().expect("loads").iter().map(|l| (l.force, l.torque)).collect();
+            let d = s.solver.diagnostics().expect("diagnostics");
+            (loads, d.water_volume, d.max_speed)
+        };
+        let one = run(1);
+        assert!(one.0.iter().any(|(f, _)| f[0] != 0.0), "the grains feel no load: {:?}", one.0);
+        for policy in [7, 64] {
+            assert_eq!(run(policy), one, "chunks of {policy} steps");
+        }
+    }
 
     #[test]
     fn implausible_loads_are_named() {
