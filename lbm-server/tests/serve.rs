@@ -489,13 +489,14 @@ fn a_resumed_session_continues_bit_for_bit() {
         h
     };
     // Requests `seqs` of 37 LBM steps each (numbered from 1 in every session).
-    let go = |tag: &str, h: Hello, seqs: std::ops::RangeInclusive<u64>, ckpt_at: u64| -> (Vec<Vec<GrainLoad>>, f64) {
+    type Replies = (Vec<Vec<GrainLoad>>, Vec<[u64; 5]>);
+    let go = |tag: &str, h: Hello, seqs: std::ops::RangeInclusive<u64>, ckpt_at: u64| -> (Replies, f64) {
         let s = h.session.clone();
         let server = spawn(&s);
         let (mut c, acc) = connect(&s, &h);
         let acc = acc.unwrap_or_else(|e| panic!("{tag}: {e}"));
         let dt = acc.dt_s;
-        let mut out = Vec::new();
+        let (mut out, mut diag) = (Vec::new(), Vec::new());
         for (i, seq) in seqs.enumerate() {
             let flags = if seq == ckpt_at { FLAG_CHECKPOINT } else { 0 };
             let t = (seq - 1) as f64 * 37.0 * dt;
@@ -503,11 +504,14 @@ fn a_resumed_session_continues_bit_for_bit() {
             let (r, l) = request_with(&mut c, hd, &moving(seq));
             assert_eq!(r.status, Status::Ok as u32, "{tag}: {}", r.message_text());
             out.push(l);
+            // The diagnostics the reply carries (history.csv's numbers), as bits.
+            let bits = [r.fluid_time_s, r.water_volume_m3, r.water_change_rel, r.max_mach];
+            diag.push([r.diagnostics_fresh as u64, bits[0].to_bits(), bits[1].to_bits(), bits[2].to_bits(), bits[3].to_bits()]);
         }
         c.goodbye("done", Duration::from_secs(10)).expect("goodbye");
         let (status, err) = finish(server, Duration::from_secs(10));
         assert!(status.success(), "{tag}: {err}");
-        (out, dt)
+        ((out, diag), dt)
     };
     let (through, dt) = go("through", hello_at(&session("ck-a"), None), 1..=5, 2);
     assert!(std::path::Path::new(&ckpt).exists());
@@ -546,7 +550,9 @@ fn a_resumed_session_continues_bit_for_bit() {
     assert!(m.contains("corrupted: bytes") && m.contains("fail their checksum"), "{m}");
     std::fs::write(&ckpt, &good).expect("restore the checkpoint");
     let (resumed, _) = go("resumed", hello_at(&session("ck-b"), Some((74.0 * dt, 3))), 3..=5, 0);
+    let ((through, through_diag), (resumed, resumed_diag)) = (through, resumed);
     assert_eq!((through.len(), resumed.len()), (5, 3));
+    assert_eq!(&through_diag[2..], &resumed_diag[..], "diagnostics after the restart (fresh, t, water, change, Mach as bits)");
     for (a, b) in through[2..].iter().zip(&resumed) {
         for (x, y) in a.iter().zip(b) {
             assert_eq!(x.force, y.force, "grain {}: force after the restart", x.id);
