@@ -10,6 +10,10 @@
 //! s + 1 the solver gets the positions at s + 1 (`Scene::grains_at`), so the state of step N
 //! always holds the grains at centre(0) + v N. Scenes without moving grains advance in one
 //! call per event. With grains, the loads go to grains.csv at the history cadence.
+//!
+//! With `checkpoint_every_steps` the run writes `checkpoint.lbm` (output::checkpoint) at that
+//! cadence; `resume` continues from it in the same folder, keeping history.csv and
+//! grains.csv up to its step, exactly as the uninterrupted run would have gone on.
 
 use crate::output::grains::{GrainTable, GrainsCsv};
 use crate::output::history::History;
@@ -17,7 +21,8 @@ use crate::output::si::{mach, SiDiagnostics};
 use crate::output::summary::{write_summary, Summary, Termination};
 use crate::output::vtk::write_vti;
 use crate::scene::Scene;
-use crate::solver::{make_solver, Backend, Diagnostics, Solver};
+use crate::solver::{make_solver, Backend, Diagnostics, Solver, SolverState};
+use std::collections::BTreeMap;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -27,11 +32,62 @@ use std::time::Instant;
 pub struct RunOptions {
     /// Show a progress bar on stderr (never shown when stderr is not a terminal).
     pub progress: bool,
+    /// Write `checkpoint.lbm` every this many steps (0: never).
+    pub checkpoint_every_steps: u64,
+    /// Continue from the output folder's `checkpoint.lbm`.
+    pub resume: bool,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { progress: true }
+        RunOptions { progress: true, checkpoint_every_steps: 0, resume: false }
+    }
+}
+
+/// The checkpoint file of a run, in its output folder.
+pub const CHECKPOINT_FILE: &str = "checkpoint.lbm";
+
+/// What a run continues from: the solver's state and what the run's books need.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct RunCheckpoint {
+    /// `scene::fingerprint` plus the grains (`grain[i]`: a run's grains are its scene's).
+    pub scene: BTreeMap<String, String>,
+    /// `Diagnostics::conserved_water` at step 0.
+    pub initial_water: f64,
+    pub solver: SolverState,
+}
+
+impl RunCheckpoint {
+    fn fingerprint(scene: &Scene) -> BTreeMap<String, String> {
+        let mut f = crate::scene::fingerprint::of(&scene.file);
+        for (i, g) in scene.grains.iter().enumerate() {
+            f.insert(format!("grain[{i}]"), format!("{g:?}"));
+        }
+        f
+    }
+
+    /// Read `dir/checkpoint.lbm` and check that `scene` continues it.
+    fn read(dir: &Path, scene: &Scene) -> Result<RunCheckpoint, RunError> {
+        let path = dir.join(CHECKPOINT_FILE);
+        let ck: RunCheckpoint = crate::output::checkpoint::read(crate::output::checkpoint::RUN, &path).map_err(RunError::Checkpoint)?;
+        let differ = crate::scene::fingerprint::differences(&ck.scene, &Self::fingerprint(scene));
+        if !differ.is_empty() {
+            return Err(RunError::Checkpoint(format!(
+                "cannot resume from {}: the scene differs from the one it was written under: {} (a resume may change only \
+                 [output], [guards] and the initial [[water]])",
+                path.display(),
+                differ.join("; ")
+            )));
+        }
+        if ck.solver.step > scene.steps() {
+            return Err(RunError::Checkpoint(format!(
+                "cannot resume from {}: it is at step {}, past the scene's end at step {}",
+                path.display(),
+                ck.solver.step,
+                scene.steps()
+            )));
+        }
+        Ok(ck)
     }
 }
 
@@ -129,6 +185,8 @@ pub enum RunError {
     },
     #[error("guard stopped the run: {0}")]
     Guard(Box<GuardFailure>),
+    #[error("{0}")]
+    Checkpoint(String),
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
@@ -179,13 +237,35 @@ pub fn check_guards(scene: &Scene, d: &Diagnostics, initial_water: f64) -> Optio
 pub fn run_scene(scene: &Scene, out_dir: &Path, backend: Backend, options: &RunOptions) -> Result<RunSummary, RunError> {
     std::fs::create_dir_all(out_dir).map_err(io_err(out_dir))?;
     let started = Instant::now();
+    let resume = if options.resume { Some(RunCheckpoint::read(out_dir, scene)?) } else { None };
     crate::solver::check_capacity(scene.dims(), &scene.params, backend)
         .map_err(|e| RunError::Solver { during: "checking memory", step: 0, source: e.into() })?;
-    let setup = scene.setup();
-    let solver = make_solver(&setup, backend)
+    let setup = match &resume {
+        // The staircase of the saved solver: its grains where they were last painted.
+        Some(ck) => {
+            let mut at = scene.clone();
+            for (g, c) in at.grains.iter_mut().zip(&ck.solver.painted) {
+                g.centre = *c;
+            }
+            at.setup()
+        }
+        None => scene.setup(),
+    };
+    let mut solver = make_solver(&setup, backend)
         .map_err(|e| RunError::Solver { during: "building the solver", step: 0, source: e.into() })?;
     drop(setup);
-    run_solver(scene, out_dir, solver, started, options)
+    let from = match resume {
+        Some(ck) => {
+            let step = ck.solver.step;
+            solver.load_state(ck.solver).map_err(|e| RunError::Solver { during: "loading the checkpoint", step, source: e.into() })?;
+            Some((step, ck.initial_water))
+        }
+        None => None,
+    };
+    let mut run = Runner::new(scene, out_dir, solver, started, options, from)?;
+    let result = run.go();
+    run.progress.finish_and_clear();
+    result
 }
 
 /// `run_scene` with a solver the caller built from `scene.setup()` (a custom backend, or a
@@ -197,17 +277,7 @@ pub fn run_with_solver(
     options: &RunOptions,
 ) -> Result<RunSummary, RunError> {
     std::fs::create_dir_all(out_dir).map_err(io_err(out_dir))?;
-    run_solver(scene, out_dir, solver, Instant::now(), options)
-}
-
-fn run_solver(
-    scene: &Scene,
-    out_dir: &Path,
-    solver: Box<dyn Solver>,
-    started: Instant,
-    options: &RunOptions,
-) -> Result<RunSummary, RunError> {
-    let mut run = Runner::new(scene, out_dir, solver, started, options)?;
+    let mut run = Runner::new(scene, out_dir, solver, Instant::now(), options, None)?;
     let result = run.go();
     run.progress.finish_and_clear();
     result
@@ -228,6 +298,9 @@ struct Runner<'a> {
     last_good_step: Option<u64>,
     last: Option<Diagnostics>,
     frames: Vec<PathBuf>,
+    checkpoint_every: u64,
+    /// The step and initial water of the checkpoint this run continues.
+    resumed: Option<(u64, f64)>,
 }
 
 impl<'a> Runner<'a> {
@@ -237,14 +310,21 @@ impl<'a> Runner<'a> {
         solver: Box<dyn Solver>,
         started: Instant,
         options: &RunOptions,
+        resumed: Option<(u64, f64)>,
     ) -> Result<Self, RunError> {
+        let keep = |path: &Path| match resumed {
+            Some((step, _)) => crate::output::keep_rows_through(path, step).map_err(io_err(path)),
+            None => Ok(()),
+        };
         let path = out.join("history.csv");
-        let history = History::create(&path).map_err(io_err(&path))?;
+        keep(&path)?;
+        let history = History::open(&path, resumed.is_some()).map_err(io_err(&path))?;
         let grains_csv = if scene.grains.is_empty() {
             None
         } else {
             let path = out.join("grains.csv");
-            Some(GrainsCsv::create(&path).map_err(io_err(&path))?)
+            keep(&path)?;
+            Some(GrainsCsv::open(&path, resumed.is_some()).map_err(io_err(&path))?)
         };
         let progress = if options.progress && std::io::stderr().is_terminal() {
             let bar = ProgressBar::new(scene.steps());
@@ -270,21 +350,40 @@ impl<'a> Runner<'a> {
             last_good_step: None,
             last: None,
             frames: Vec::new(),
+            checkpoint_every: options.checkpoint_every_steps,
+            resumed,
         })
     }
 
     fn go(&mut self) -> Result<RunSummary, RunError> {
         let n = &self.scene.numbers;
         let (total, check, hist, vtk) = (n.steps, n.check_every_steps, n.history_every_steps, n.vtk_every_steps);
-        let d0 = self.diagnostics(0)?;
-        self.initial_water = d0.conserved_water();
-        self.checkpoint(d0, true, true, vtk > 0)?;
-        let mut step = 0;
+        let ck = self.checkpoint_every;
+        let mut step = match self.resumed {
+            // Its rows and frames at this step are written already; the guards and the
+            // snapshot of the good state start from it.
+            Some((step, water)) => {
+                self.initial_water = water;
+                let d = self.diagnostics(step)?;
+                self.checkpoint(d, true, false, false)?;
+                self.progress.set_position(step);
+                step
+            }
+            None => {
+                let d0 = self.diagnostics(0)?;
+                self.initial_water = d0.conserved_water();
+                self.checkpoint(d0, true, true, vtk > 0)?;
+                0
+            }
+        };
         while step < total {
             let next_of = |every: u64| (step / every + 1) * every;
             let mut next = next_of(check).min(next_of(hist)).min(total);
             if vtk > 0 {
                 next = next.min(next_of(vtk));
+            }
+            if ck > 0 {
+                next = next.min(next_of(ck));
             }
             let t = Instant::now();
             self.advance(step, next)?;
@@ -293,9 +392,26 @@ impl<'a> Runner<'a> {
             let d = self.diagnostics(step)?;
             let end = step == total;
             self.checkpoint(d, step % check == 0 || end, step % hist == 0 || end, vtk > 0 && step % vtk == 0)?;
+            if ck > 0 && step % ck == 0 {
+                self.write_checkpoint(step)?;
+            }
             self.progress.set_position(step);
         }
         self.finish()
+    }
+
+    /// `checkpoint.lbm` of the state at `step` (after its guards passed and its rows went out).
+    fn write_checkpoint(&mut self, step: u64) -> Result<(), RunError> {
+        let solver = match self.solver.save_state() {
+            Ok(s) => s,
+            Err(e) => return Err(self.solver_failed("saving a checkpoint", step, e)),
+        };
+        let ck = RunCheckpoint { scene: RunCheckpoint::fingerprint(self.scene), initial_water: self.initial_water, solver };
+        let path = self.out.join(CHECKPOINT_FILE);
+        let bytes = crate::output::checkpoint::to_bytes(crate::output::checkpoint::RUN, &ck).map_err(RunError::Checkpoint)?;
+        crate::output::checkpoint::write(&path, &bytes).map_err(RunError::Checkpoint)?;
+        tracing::info!("checkpoint at step {step}: {}", path.display());
+        Ok(())
     }
 
     /// Advance from step `from` to `to`: in one call when no grain moves, else one step at a

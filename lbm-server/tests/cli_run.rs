@@ -46,7 +46,7 @@ check_every_steps = 20
 "#;
 
 fn quiet() -> RunOptions {
-    RunOptions { progress: false }
+    RunOptions { progress: false, ..Default::default() }
 }
 
 #[test]
@@ -410,4 +410,58 @@ fn no_grains_csv_without_grains() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).expect("summary")).expect("json");
     assert_eq!(summary["grains"], 0);
+}
+
+/// A run resumed from its checkpoint writes what the uninterrupted run writes, bit for bit:
+/// the same history.csv (but its wall-time column), grains.csv, last VTK frame and final
+/// diagnostics, with a grain moving through a drop (repaints, moving walls). The stopped run
+/// went on past its checkpoint (a row at step 200 that the resume must replace), as a run
+/// killed after a checkpoint does. A resume under another surface tension is refused
+/// by key.
+#[test]
+fn a_resumed_run_writes_what_the_uninterrupted_one_does() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let pack = "x_m,y_m,z_m,radius_m,material,vx_m_s,vy_m_s,vz_m_s\n30e-6,11e-6,12e-6,3e-6,0,0,0.5,0\n";
+    std::fs::write(dir.path().join("pack.csv"), pack).expect("write csv");
+    let scene_of = |text: String| {
+        let path = dir.path().join("scene.toml");
+        std::fs::write(&path, text).expect("write scene");
+        Scene::from_file(&path).expect("scene")
+    };
+    let longer = |steps: u64| GRAINS_SCENE.replace("\nsteps = 200\nevery_steps = 50\n", &format!("\nsteps = {steps}\nevery_steps = 50\nvtk_every_steps = 100\n"));
+    let full = scene_of(longer(300));
+    let (a, b) = (dir.path().join("through"), dir.path().join("stopped"));
+    let backend = Backend::from_env();
+    run_scene(&full, &a, backend, &quiet()).expect("uninterrupted run");
+    // Stopped at step 200, past its checkpoint at 150; then resumed to 300.
+    run_scene(&scene_of(longer(200)), &b, backend, &RunOptions { checkpoint_every_steps: 150, ..quiet() }).expect("stopped run");
+    let stopped_rows: Vec<String> = std::fs::read_to_string(b.join("history.csv")).expect("history").lines().map(String::from).collect();
+    assert_eq!(stopped_rows.len(), 6, "rows at steps 0, .., 200 and the header");
+    let resumed = run_scene(&full, &b, backend, &RunOptions { resume: true, ..quiet() }).expect("resumed run");
+    // The resume kept the stopped run's rows up to its checkpoint (their wall times too)
+    // and replaced the rest.
+    let kept: Vec<String> = std::fs::read_to_string(b.join("history.csv")).expect("history").lines().take(5).map(String::from).collect();
+    assert_eq!(kept, stopped_rows[..5], "rows up to the checkpoint at step 150");
+    assert_eq!(resumed.steps, 300);
+    let without_wall = |p: &std::path::Path| -> Vec<String> {
+        let text = std::fs::read_to_string(p).expect("history");
+        text.lines().map(|l| l.rsplit_once(',').expect("columns").0.to_string()).collect()
+    };
+    let (ha, hb) = (without_wall(&a.join("history.csv")), without_wall(&b.join("history.csv")));
+    assert_eq!(ha.len(), 8, "rows at steps 0, 50, .., 300 and the header");
+    assert_eq!(ha, hb, "history.csv: uninterrupted vs resumed");
+    let read = |p: std::path::PathBuf| std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    assert_eq!(read(a.join("grains.csv")), read(b.join("grains.csv")), "grains.csv");
+    assert_eq!(read(a.join("frame_00000300.vti")), read(b.join("frame_00000300.vti")), "the last frame");
+    let lu = |p: std::path::PathBuf| -> serde_json::Value {
+        let v: serde_json::Value = serde_json::from_slice(&read(p)).expect("summary.json");
+        v["final_diagnostics_lu"].clone()
+    };
+    assert_eq!(lu(a.join("summary.json")), lu(b.join("summary.json")), "final diagnostics");
+
+    let other = scene_of(longer(300).replace("surface_tension_n_m = 0.05", "surface_tension_n_m = 0.04"));
+    match run_scene(&other, &b, backend, &RunOptions { resume: true, ..quiet() }) {
+        Err(RunError::Checkpoint(m)) => assert!(m.contains("fluid.surface_tension_n_m = 0.05 in the checkpoint, 0.04 now"), "{m}"),
+        other => panic!("a resume under another surface tension was not refused: {:?}", other.map(|s| s.steps)),
+    }
 }

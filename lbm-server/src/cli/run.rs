@@ -1,4 +1,5 @@
-//! `lbm-server run SCENE.toml --out DIR [--backend gpu|cpu]`.
+//! `lbm-server run SCENE.toml --out DIR [--backend gpu|cpu] [--checkpoint-every-steps N]
+//! [--resume]`.
 
 use anyhow::Context;
 use lbm_server::run::{run_scene, RunOptions};
@@ -18,13 +19,20 @@ pub struct Args {
     /// Do not draw a progress bar.
     #[arg(long)]
     pub no_progress: bool,
+    /// Write DIR/checkpoint.lbm every N steps (0: never).
+    #[arg(long, default_value_t = 0)]
+    pub checkpoint_every_steps: u64,
+    /// Continue from DIR/checkpoint.lbm (the scene may change only [output], [guards] and
+    /// the initial [[water]]); history.csv and grains.csv keep their rows up to its step.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scene = super::load_scene(&args.scene)?;
     let backend = args.backend.unwrap_or_else(Backend::from_env);
     eprintln!("{}", scene.numbers);
-    let options = RunOptions { progress: !args.no_progress };
+    let options = RunOptions { progress: !args.no_progress, checkpoint_every_steps: args.checkpoint_every_steps, resume: args.resume };
     let s = run_scene(&scene, &args.out, backend, &options)
         .with_context(|| format!("run of {} failed (see {})", args.scene.display(), args.out.join("summary.json").display()))?;
     println!(

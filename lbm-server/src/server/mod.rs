@@ -99,7 +99,8 @@ pub fn serve(options: &ServeOptions) -> Result<ServeSummary, ServeError> {
         Ok(s) => s,
         Err(reason) => return Err(refuse(&mut link, reason)),
     };
-    let mut out = match Outputs::open(hello.out_dir.as_deref().map(PathBuf::from), !hello.grains.is_empty(), hello.resume_from.is_some()) {
+    let resumed_at = hello.resume_from.is_some().then(|| session.solver.step_count());
+    let mut out = match Outputs::open(hello.out_dir.as_deref().map(PathBuf::from), !hello.grains.is_empty(), resumed_at) {
         Ok(o) => o,
         Err(reason) => return Err(refuse(&mut link, reason)),
     };
@@ -214,15 +215,21 @@ struct Outputs {
 }
 
 impl Outputs {
-    fn open(dir: Option<PathBuf>, with_grains: bool, append: bool) -> Result<Outputs, Refusal> {
+    /// Open the CSVs in `dir`; a session resumed at step `resumed_at` keeps their rows up to
+    /// that step and adds to them.
+    fn open(dir: Option<PathBuf>, with_grains: bool, resumed_at: Option<u64>) -> Result<Outputs, Refusal> {
         let mut o = Outputs { dir: dir.clone(), history: None, grains: None, started: Instant::now() };
         if let Some(d) = dir {
             std::fs::create_dir_all(&d).map_err(|e| format!("cannot create the output folder {}: {e}", d.display()))?;
+            let cannot = |p: &std::path::Path, e: std::io::Error| format!("cannot write {}: {e}", p.display());
+            let keep = |p: &std::path::Path| resumed_at.map_or(Ok(()), |step| crate::output::keep_rows_through(p, step)).map_err(|e| cannot(p, e));
             let p = d.join("history.csv");
-            o.history = Some(History::open(&p, append).map_err(|e| format!("cannot write {}: {e}", p.display()))?);
+            keep(&p)?;
+            o.history = Some(History::open(&p, resumed_at.is_some()).map_err(|e| cannot(&p, e))?);
             if with_grains {
                 let p = d.join("grains.csv");
-                o.grains = Some(GrainsCsv::open(&p, append).map_err(|e| format!("cannot write {}: {e}", p.display()))?);
+                keep(&p)?;
+                o.grains = Some(GrainsCsv::open(&p, resumed_at.is_some()).map_err(|e| cannot(&p, e))?);
             }
         }
         Ok(o)
