@@ -8,4 +8,5 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 bash scripts/build_plugin.sh    # the lbmdem module for YADE (maturin), installed and import-checked
 source scripts/env.sh
+python3 scripts/module_graph.py --check   # no import cycles between source files (docs/model.md)
 cargo test --release --workspace "$@"

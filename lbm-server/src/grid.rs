@@ -58,7 +58,7 @@ pub struct Setup {
     pub velocity: Vec<[f64; 3]>,
     /// Spherical grains painted into `flags` (particles::paint), and per node the owning
     /// grain index + 1 (0: fluid, wall or mask solid).
-    pub grains: Vec<crate::particles::Sphere>,
+    pub grains: Vec<crate::particles::sphere::Sphere>,
     pub owner: Vec<u32>,
 }
 

@@ -7,6 +7,7 @@
 //! `solver::Solver` and are built from one `grid::Setup`.
 
 pub mod analysis;
+pub mod backend;
 pub mod bench;
 pub mod cpu;
 pub mod gpu;

@@ -21,7 +21,8 @@ use crate::output::si::{mach, SiDiagnostics};
 use crate::output::summary::{write_summary, Summary, Termination};
 use crate::output::vtk::write_vti;
 use crate::scene::Scene;
-use crate::solver::{make_solver, Backend, Diagnostics, Solver, SolverState};
+use crate::backend::{make_solver, Backend};
+use crate::solver::{Diagnostics, Solver, SolverState};
 use std::collections::BTreeMap;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -238,7 +239,7 @@ pub fn run_scene(scene: &Scene, out_dir: &Path, backend: Backend, options: &RunO
     std::fs::create_dir_all(out_dir).map_err(io_err(out_dir))?;
     let started = Instant::now();
     let resume = if options.resume { Some(RunCheckpoint::read(out_dir, scene)?) } else { None };
-    crate::solver::check_capacity(scene.dims(), &scene.params, backend)
+    crate::backend::check_capacity(scene.dims(), &scene.params, backend)
         .map_err(|e| RunError::Solver { during: "checking memory", step: 0, source: e.into() })?;
     let setup = match &resume {
         // The staircase of the saved solver: its grains where they were last painted.

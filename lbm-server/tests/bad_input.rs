@@ -182,7 +182,7 @@ fn grid_beyond_the_machine_is_refused_before_allocation() {
     let text = with("dx_m = 1e-6", "dx_m = 8e-9").replace("size_m = [12e-6, 12e-6, 10e-6]", "size_m = [12e-6, 12e-6, 12e-6]");
     let scene = Scene::from_toml_str(&text).expect("valid scene, only too large");
     let out = tempfile::tempdir().expect("tempdir");
-    let err = lbm_server::run::run_scene(&scene, out.path(), lbm_server::solver::Backend::from_env(), &Default::default())
+    let err = lbm_server::run::run_scene(&scene, out.path(), lbm_server::backend::Backend::from_env(), &Default::default())
         .err()
         .expect("must refuse");
     let msg = format!("{:#}", anyhow::Error::from(err));

@@ -6,7 +6,8 @@
 use lbm_server::output::vtk::{read_vti, VtiData};
 use lbm_server::run::{run_scene, run_with_solver, Guard, RunError, RunOptions};
 use lbm_server::scene::Scene;
-use lbm_server::solver::{make_solver, Backend, Diagnostics, Fields, Solver};
+use lbm_server::backend::{make_solver, Backend};
+use lbm_server::solver::{Diagnostics, Fields, Solver};
 
 /// 12 x 12 x 10 fluid nodes between two walls (12^3 grid), a drop on the wetting floor.
 const TINY: &str = r#"

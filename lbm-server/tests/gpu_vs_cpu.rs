@@ -15,7 +15,8 @@ use lbm_server::gpu::{shared_context, GpuSolver};
 use lbm_server::grid::Setup;
 use lbm_server::lattice::LatticeKind;
 use lbm_server::physics::params::{Collision, ViscosityBlend};
-use lbm_server::solver::{make_solver, Backend, Solver};
+use lbm_server::backend::{make_solver, Backend};
+use lbm_server::solver::Solver;
 
 fn reference(s: &Setup) -> Box<dyn Solver> {
     make_solver(s, Backend::Reference).expect("the f64 reference")

@@ -18,7 +18,8 @@ use lbm_server::grid::{profile, Dims, Setup};
 use lbm_server::particles::{paint, Sphere};
 use lbm_server::process::relax::{interface_area, relax, Criterion};
 use lbm_server::process::shift::{shift, SUB_SHIFT_LU};
-use lbm_server::solver::{make_solver, Backend, Solver};
+use lbm_server::backend::{make_solver, Backend};
+use lbm_server::solver::Solver;
 use std::f64::consts::PI;
 
 fn equimolar_radius(s: &mut dyn Solver) -> f64 {

@@ -15,7 +15,7 @@ use crate::lattice::LatticeKind;
 use crate::particles::{paint, Sphere};
 use crate::physics::params::{Collision, LatticeParams, ViscosityBlend};
 use crate::reference::bridge::{from_gap_volume, Bridge};
-use crate::solver::{make_solver, Backend};
+use crate::backend::{make_solver, Backend};
 use serde::Serialize;
 use std::f64::consts::PI;
 use std::time::Instant;

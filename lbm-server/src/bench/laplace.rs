@@ -7,7 +7,7 @@
 use crate::grid::{profile, Dims, Setup};
 use crate::lattice::LatticeKind;
 use crate::physics::params::LatticeParams;
-use crate::solver::{make_solver, Backend};
+use crate::backend::{make_solver, Backend};
 use serde::Serialize;
 use std::time::Instant;
 

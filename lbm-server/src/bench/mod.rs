@@ -13,7 +13,7 @@ pub mod laplace;
 pub mod water;
 
 use crate::gpu::{shared_context, GpuSolver};
-use crate::solver::{make_solver, Backend};
+use crate::backend::{make_solver, Backend};
 use crate::grid::{profile, Dims, Setup};
 use crate::lattice::LatticeKind;
 use crate::physics::params::{Collision, LatticeParams, ViscosityBlend};
@@ -160,7 +160,7 @@ pub fn run_bench(sizes: &[usize], lattices: &[(LatticeKind, LatticeKind)], steps
                 let b = s.memory_plan().bytes_per_node_step();
                 (Box::new(s), b)
             } else {
-                (make_solver(&setup, backend)?, crate::cpu::traffic_per_node_step(&setup.params, backend))
+                (make_solver(&setup, backend)?, crate::cpu::traffic_per_node_step(&setup.params, if backend == Backend::Reference { 8 } else { 4 }))
             };
             name = s.backend();
             s.advance((steps / 5).max(2))?;

@@ -39,7 +39,7 @@ pub struct Args {
     pub laplace: bool,
     /// Which engine (default: $LBM_BACKEND, else auto).
     #[arg(long, value_enum)]
-    pub backend: Option<lbm_server::solver::Backend>,
+    pub backend: Option<lbm_server::backend::Backend>,
 }
 
 fn parse_kind(s: &str) -> anyhow::Result<LatticeKind> {
@@ -61,7 +61,7 @@ fn parse_pair(s: &str) -> anyhow::Result<(LatticeKind, LatticeKind)> {
 pub fn run(args: Args) -> anyhow::Result<()> {
     if !args.bridge.is_empty() {
         anyhow::ensure!(args.bridge.iter().all(|&r| (4.0..=64.0).contains(&r)), "--bridge: radii must be 4 to 64 lu");
-        let backend = args.backend.unwrap_or_else(lbm_server::solver::Backend::from_env);
+        let backend = args.backend.unwrap_or_else(lbm_server::backend::Backend::from_env);
         let rows = lbm_server::bench::bridge::resolution_table(&args.bridge, backend)?;
         let cost = lbm_server::bench::bridge::load_cost_per_grain(*args.bridge.last().unwrap_or(&16.0), backend, 10)?;
         if args.json {
@@ -72,7 +72,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    let backend = args.backend.unwrap_or_else(lbm_server::solver::Backend::from_env);
+    let backend = args.backend.unwrap_or_else(lbm_server::backend::Backend::from_env);
     if args.laplace {
         let n = args.sizes.first().copied().unwrap_or(64);
         let pair = args.lattices.first().map(String::as_str).unwrap_or("D3Q19/D3Q7");
@@ -113,7 +113,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let sizes = if !args.sizes.is_empty() {
         args.sizes.clone()
-    } else if backend.resolve().0 != lbm_server::solver::Backend::Gpu || lbm_server::gpu::shared_context()?.report.device_type == "Cpu" {
+    } else if backend.resolve().0 != lbm_server::backend::Backend::Gpu || lbm_server::gpu::shared_context()?.report.device_type == "Cpu" {
         vec![32, 64, 96]
     } else {
         vec![64, 128, 256]

@@ -1,7 +1,7 @@
 //! `lbm-server check SCENE.toml [--backend auto|gpu|cpu|reference]`: validate the scene and
 //! the memory plan `run` would make on that backend, allocating nothing.
 
-use lbm_server::solver::Backend;
+use lbm_server::backend::Backend;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -16,7 +16,7 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scene = super::load_scene(&args.scene)?;
     let (backend, why) = args.backend.unwrap_or_else(Backend::from_env).resolve();
-    lbm_server::solver::check_capacity(scene.dims(), &scene.params, backend)
+    lbm_server::backend::check_capacity(scene.dims(), &scene.params, backend)
         .map_err(|e| anyhow::anyhow!("invalid scene {}: {e:#}", args.scene.display()))?;
     println!("{}: valid (memory plan checked for the {} backend: {why})", args.scene.display(), format!("{backend:?}").to_lowercase());
     println!("{}", scene.numbers);

@@ -26,11 +26,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for a in adapters() {
         println!("  {a}");
     }
-    let asked = lbm_server::solver::Backend::from_env();
+    let asked = lbm_server::backend::Backend::from_env();
     let (backend, why) = asked.resolve();
     println!("a run uses: {backend:?} ({why}; asked for: {asked:?}, from $LBM_BACKEND or the default; --backend overrides it per run)");
     println!("CPU engine: {} threads (--threads N or $RAYON_NUM_THREADS)", rayon::current_num_threads());
-    if backend == lbm_server::solver::Backend::Gpu {
+    if backend == lbm_server::backend::Backend::Gpu {
         match lbm_server::gpu::shared_context() {
             Ok(ctx) => println!("GPU adapter: {} (LBM_ADAPTER=<name> picks another)", ctx.report.name),
             Err(e) => println!("GPU adapter: none usable ({e}); --backend cpu runs the native CPU engine"),

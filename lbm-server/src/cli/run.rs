@@ -3,7 +3,7 @@
 
 use anyhow::Context;
 use lbm_server::run::{run_scene, RunOptions};
-use lbm_server::solver::Backend;
+use lbm_server::backend::Backend;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]

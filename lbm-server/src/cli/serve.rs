@@ -2,7 +2,7 @@
 //! (normally started by the `lbmdem` Python module, not by hand).
 
 use lbm_server::server::{serve, ServeOptions};
-use lbm_server::solver::Backend;
+use lbm_server::backend::Backend;
 use std::time::Duration;
 
 #[derive(Debug, clap::Args)]

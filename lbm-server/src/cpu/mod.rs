@@ -124,12 +124,11 @@ pub fn bytes_per_node(params: &LatticeParams, t_bytes: u64, pop_bytes: u64) -> u
     2 * qg * t_bytes + 2 * qh * pop_bytes + t_bytes + 8
 }
 
-/// Bytes one fluid node moves per step in memory: both distributions read and written
-/// once by the collision (pull) and h read again by the phase pass, phi written and read,
-/// its flag read.
-pub fn traffic_per_node_step(params: &LatticeParams, backend: crate::solver::Backend) -> u64 {
+/// Bytes one fluid node moves per step in memory with numbers of `t` bytes: both
+/// distributions read and written once by the collision (pull) and h read again by the
+/// phase pass, phi written and read, its flag read.
+pub fn traffic_per_node_step(params: &LatticeParams, t: u64) -> u64 {
     let (qg, qh) = (Lattice::new(params.lattice_g).q() as u64, Lattice::new(params.lattice_h).q() as u64);
-    let t = if backend == crate::solver::Backend::Reference { 8 } else { 4 };
     2 * (qg + qh) * t + qh * t + 2 * t + 4
 }
 
@@ -616,7 +615,7 @@ impl<T: Real, G: Stencil, H: Stencil> Solver for Engine<T, G, H> {
     }
 
     fn shift_interface(&mut self, dxi: f64) -> anyhow::Result<f64> {
-        crate::process::shift::check(dxi, self.p.width)?;
+        crate::physics::shift::check(dxi, self.p.width)?;
         let n = self.dims.count();
         let plane = self.plane_len();
         let this = &*self;
@@ -630,7 +629,7 @@ impl<T: Real, G: Stencil, H: Stencil> Solver for Engine<T, G, H> {
                     return (T::Pop::default(), T::default(), 0.0);
                 }
                 let old = this.phi[k].f64();
-                let dh = T::pop(T::of(crate::process::shift::increment(old, dxi, this.p.width)));
+                let dh = T::pop(T::of(crate::physics::shift::increment(old, dxi, this.p.width)));
                 if dh == T::Pop::default() {
                     return (dh, T::default(), 0.0);
                 }

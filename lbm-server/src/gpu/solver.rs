@@ -833,7 +833,7 @@ impl Solver for GpuSolver {
     }
 
     fn shift_interface(&mut self, dxi: f64) -> anyhow::Result<f64> {
-        crate::process::shift::check(dxi, self.width)?;
+        crate::physics::shift::check(dxi, self.width)?;
         // The reduction's phase pass leaves phi of the current state in `phi`, which the
         // shift reads; the books take the difference of the two reductions (f32 partial
         // sums, f64 total).

@@ -20,7 +20,7 @@ use crate::output::history::History;
 use crate::output::si::SiDiagnostics;
 use crate::output::vtk::write_vti;
 use crate::run::check_guards;
-use crate::solver::Backend;
+use crate::backend::Backend;
 use protocol::handshake::ControlReply;
 use protocol::transport::{PeerState, Request, ServerLink};
 use protocol::wire::{GrainLoad, ReplyHeader, StepHeader, Status, FLAG_ANALYSIS, FLAG_CHECKPOINT, FLAG_DIAGNOSTICS, FLAG_FRAME};

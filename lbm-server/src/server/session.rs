@@ -25,7 +25,8 @@ use crate::output::grains::GrainTable;
 use crate::particles::Sphere;
 use crate::scene::schema::{Grain, SceneFile};
 use crate::scene::Scene;
-use crate::solver::{make_solver, Backend, Diagnostics, Solver};
+use crate::backend::{make_solver, Backend};
+use crate::solver::{Diagnostics, Solver};
 use crate::units::Quantity;
 use protocol::handshake::{Accepted, Hello, UNITS_SI};
 use std::time::Instant;
@@ -136,7 +137,7 @@ impl Session {
     /// the hello's checkpoint.
     pub fn open(hello: &Hello, backend: Backend, key: u64) -> Result<Session, Refusal> {
         let mut scene = scene_of(hello)?;
-        crate::solver::check_capacity(scene.dims(), &scene.params, backend).map_err(|e| format!("{e:#}"))?;
+        crate::backend::check_capacity(scene.dims(), &scene.params, backend).map_err(|e| format!("{e:#}"))?;
         let ids: Vec<u64> = hello.grains.iter().map(|g| g.id).collect();
         let resume = match &hello.resume_from {
             Some(p) => Some(Self::resumable(&scene, hello, &ids, std::path::Path::new(p))?),

@@ -13,7 +13,8 @@ pub mod agreement;
 use lbm_server::grid::{profile, Dims, Flag, Setup, FLUID};
 use lbm_server::lattice::LatticeKind;
 use lbm_server::physics::params::{Collision, LatticeParams, ViscosityBlend};
-use lbm_server::solver::{make_solver, Backend, Fields, Solver};
+use lbm_server::backend::{make_solver, Backend};
+use lbm_server::solver::{Fields, Solver};
 use std::io::Write;
 use std::time::Instant;
 
