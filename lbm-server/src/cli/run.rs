@@ -33,8 +33,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let backend = args.backend.unwrap_or_else(Backend::from_env);
     eprintln!("{}", scene.numbers);
     let options = RunOptions { progress: !args.no_progress, checkpoint_every_steps: args.checkpoint_every_steps, resume: args.resume };
-    let s = run_scene(&scene, &args.out, backend, &options)
-        .with_context(|| format!("run of {} failed (see {})", args.scene.display(), args.out.join("summary.json").display()))?;
+    let s = match run_scene(&scene, &args.out, backend, &options) {
+        Ok(s) => s,
+        // Refused before the run started: no summary.json was written.
+        Err(e @ lbm_server::run::RunError::Checkpoint(_)) => return Err(e).with_context(|| format!("run of {} failed", args.scene.display())),
+        Err(e) => return Err(e).with_context(|| format!("run of {} failed (see {})", args.scene.display(), args.out.join("summary.json").display())),
+    };
     println!(
         "done: {} steps on {} in {:.1} s ({:.2} MLUPS); water volume change {:+.3e}; output in {}",
         s.steps,
