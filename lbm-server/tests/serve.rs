@@ -1,8 +1,9 @@
 //! `lbm-server serve` driven through the protocol crate's client, as a DEM code would:
 //! the served forces equal those of the same scene run standalone (bit for bit: same
 //! lattice spheres, same solver, SI only at the ends), the fluid clock follows the DEM's,
-//! every bad request gets a clear error and ends the session, and a dead peer on either
-//! side ends the other within 5 s without leftovers in shared memory.
+//! every bad request gets a clear error and ends the session, a dead peer on either side
+//! ends the other within 5 s without leftovers in shared memory, and a stopped one within
+//! the stall timeout.
 //!
 //! The client of the "killed client" test is this test binary itself, re-run as a child
 //! (`LBMDEM_TEST_CLIENT`), so that it can be killed with SIGKILL.
@@ -362,6 +363,12 @@ fn client_process() {
     let Ok(s) = std::env::var("LBMDEM_TEST_CLIENT") else { return };
     let (mut c, acc) = connect(&s, &hello(&s));
     let acc = acc.expect("accepted");
+    if std::env::var_os("LBMDEM_TEST_CLIENT_IDLE").is_some() {
+        // Connected, and thinking (as a DEM code between two exchanges): no request.
+        println!("client: waiting");
+        std::thread::sleep(Duration::from_secs(600));
+        return;
+    }
     let g = states(&CENTRES);
     let head = StepHeader { session_key: acc.session_key, sequence: 1, advance_s: 1.0, grain_count: 2, ..Default::default() };
     c.step(&head, |i| g[i]).expect("send");
@@ -403,6 +410,53 @@ fn a_killed_client_ends_the_server_within_5_s_without_leftovers() {
     assert!(!status.success());
     assert!(err.contains("DEM client") && err.contains("died"), "{err}");
     assert_eq!(session_leftovers(&s).expect("list"), Vec::<String>::new());
+}
+
+/// A DEM client idle between exchanges for longer than the stall timeout keeps its server;
+/// a client stopped with SIGSTOP ends it within the timeout (plus the wait's slices), and
+/// the server's error says why.
+#[test]
+fn a_stopped_client_ends_the_server_and_an_idle_one_does_not() {
+    let s = session("stopclient");
+    let mut server = Process::new(SERVER)
+        .args(["serve", "--session", &s, "--hello-timeout-s", "20"])
+        .env("LBMDEM_STALL_TIMEOUT_S", "1")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn lbm-server serve");
+    let mut client = Process::new(std::env::current_exe().expect("exe"))
+        .args(["--exact", "client_process", "--nocapture", "--ignored"])
+        .env("LBMDEM_TEST_CLIENT", &s)
+        .env("LBMDEM_TEST_CLIENT_IDLE", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn client");
+    {
+        use std::io::BufRead;
+        let out = std::io::BufReader::new(client.stdout.take().expect("stdout"));
+        let t = Instant::now();
+        for line in out.lines() {
+            if line.expect("line").contains("client: waiting") {
+                break;
+            }
+            assert!(t.elapsed() < Duration::from_secs(120), "client never connected");
+        }
+    }
+    // Idle for 2.5 stall timeouts: the server waits on.
+    std::thread::sleep(Duration::from_millis(2500));
+    assert!(server.try_wait().expect("try_wait").is_none(), "the server gave up on an idle client");
+    let pid = client.id().to_string();
+    assert!(Process::new("kill").args(["-STOP", &pid]).status().expect("kill -STOP").success());
+    let t = Instant::now();
+    let (status, err) = finish(server, Duration::from_secs(30));
+    let waited = t.elapsed();
+    let _ = client.kill();
+    let _ = client.wait();
+    assert!(!status.success());
+    assert!(err.contains("DEM client") && err.contains("stopped"), "{err}");
+    assert!(waited < Duration::from_secs(4), "server exited {waited:?} after the client stopped");
 }
 
 #[test]
