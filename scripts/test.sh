@@ -9,4 +9,9 @@ bash scripts/setup.sh
 bash scripts/build_plugin.sh    # the lbmdem module for YADE (maturin), installed and import-checked
 source scripts/env.sh
 python3 scripts/module_graph.py --check   # no import cycles between source files (docs/model.md)
+if cargo fmt --version >/dev/null 2>&1; then
+    cargo fmt --all -- --check || { echo "test.sh: run cargo fmt --all (rustfmt.toml)" >&2; exit 1; }
+else
+    echo "test.sh: rustfmt is not installed; formatting not checked" >&2
+fi
 cargo test --release --workspace "$@"

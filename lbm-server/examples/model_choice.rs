@@ -11,10 +11,10 @@
 //!
 //! Run: `cargo run --release --example model_choice` (GPU or lavapipe).
 
+use lbm_server::backend::{make_solver, Backend};
 use lbm_server::bench::drop_setup;
 use lbm_server::lattice::LatticeKind::{self, *};
 use lbm_server::physics::params::Collision;
-use lbm_server::backend::{make_solver, Backend};
 use std::time::Instant;
 
 fn run(lg: LatticeKind, lh: LatticeKind, c: Collision, tau_l: f64, tau_g: f64, steps: u64) -> anyhow::Result<(bool, f64, f64, f64)> {

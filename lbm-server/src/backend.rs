@@ -56,7 +56,13 @@ fn auto_choice() -> &'static (Backend, String) {
                     let names: Vec<String> = adapters.iter().map(|a| format!("{} ({})", a.name, a.device_type)).collect();
                     format!("no hardware GPU (adapters: {})", names.join(", "))
                 };
-                (Backend::Cpu, format!("{seen}: the native CPU engine ({} threads); --backend gpu runs the WGSL kernels on a software adapter", rayon::current_num_threads()))
+                (
+                    Backend::Cpu,
+                    format!(
+                        "{seen}: the native CPU engine ({} threads); --backend gpu runs the WGSL kernels on a software adapter",
+                        rayon::current_num_threads()
+                    ),
+                )
             }
         }
     })

@@ -77,10 +77,7 @@ impl Lattice {
                 w.push(wi);
             }
         }
-        let opp = e
-            .iter()
-            .map(|a| e.iter().position(|b| b[0] == -a[0] && b[1] == -a[1] && b[2] == -a[2]).unwrap_or(0))
-            .collect();
+        let opp = e.iter().map(|a| e.iter().position(|b| b[0] == -a[0] && b[1] == -a[1] && b[2] == -a[2]).unwrap_or(0)).collect();
         let cs2 = e.iter().zip(&w).map(|(d, wi)| wi * (d[0] * d[0]) as f64).sum();
         Lattice { kind, e, w, opp, cs2 }
     }
@@ -110,10 +107,7 @@ mod tests {
     use super::*;
 
     fn all() -> Vec<Lattice> {
-        [LatticeKind::D3Q7, LatticeKind::D3Q15, LatticeKind::D3Q19, LatticeKind::D3Q27]
-            .into_iter()
-            .map(Lattice::new)
-            .collect()
+        [LatticeKind::D3Q7, LatticeKind::D3Q15, LatticeKind::D3Q19, LatticeKind::D3Q27].into_iter().map(Lattice::new).collect()
     }
 
     #[test]

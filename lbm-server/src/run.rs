@@ -15,16 +15,16 @@
 //! cadence; `resume` continues from it in the same folder, keeping history.csv and
 //! grains.csv up to its step, exactly as the uninterrupted run would have gone on.
 
+use crate::backend::{make_solver, Backend};
 use crate::output::grains::{GrainTable, GrainsCsv};
 use crate::output::history::History;
 use crate::output::si::{mach, SiDiagnostics};
 use crate::output::summary::{write_summary, Summary, Termination};
 use crate::output::vtk::write_vti;
 use crate::scene::Scene;
-use crate::backend::{make_solver, Backend};
 use crate::solver::{Diagnostics, Solver, SolverState};
-use std::collections::BTreeMap;
 use indicatif::{ProgressBar, ProgressStyle};
+use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -147,9 +147,7 @@ impl std::fmt::Display for GuardFailure {
             _ => String::new(),
         };
         match self.guard {
-            Guard::NonFinite => {
-                write!(f, "non-finite phi, pressure or velocity at step {}{at} ({} nodes)", self.step, self.count)?
-            }
+            Guard::NonFinite => write!(f, "non-finite phi, pressure or velocity at step {}{at} ({} nodes)", self.step, self.count)?,
             Guard::Mach => write!(
                 f,
                 "Mach number {:.4} above guards.max_mach = {} at step {}{at}: lower the driving force or raise viscosity",
@@ -239,8 +237,11 @@ pub fn run_scene(scene: &Scene, out_dir: &Path, backend: Backend, options: &RunO
     std::fs::create_dir_all(out_dir).map_err(io_err(out_dir))?;
     let started = Instant::now();
     let resume = if options.resume { Some(RunCheckpoint::read(out_dir, scene)?) } else { None };
-    crate::backend::check_capacity(scene.dims(), &scene.params, backend)
-        .map_err(|e| RunError::Solver { during: "checking memory", step: 0, source: e.into() })?;
+    crate::backend::check_capacity(scene.dims(), &scene.params, backend).map_err(|e| RunError::Solver {
+        during: "checking memory",
+        step: 0,
+        source: e.into(),
+    })?;
     let setup = match &resume {
         // The staircase of the saved solver: its grains where they were last painted.
         Some(ck) => {
@@ -252,8 +253,8 @@ pub fn run_scene(scene: &Scene, out_dir: &Path, backend: Backend, options: &RunO
         }
         None => scene.setup(),
     };
-    let mut solver = make_solver(&setup, backend)
-        .map_err(|e| RunError::Solver { during: "building the solver", step: 0, source: e.into() })?;
+    let mut solver =
+        make_solver(&setup, backend).map_err(|e| RunError::Solver { during: "building the solver", step: 0, source: e.into() })?;
     drop(setup);
     let from = match resume {
         Some(ck) => {
@@ -271,12 +272,7 @@ pub fn run_scene(scene: &Scene, out_dir: &Path, backend: Backend, options: &RunO
 
 /// `run_scene` with a solver the caller built from `scene.setup()` (a custom backend, or a
 /// wrapper that injects faults to test the guards).
-pub fn run_with_solver(
-    scene: &Scene,
-    out_dir: &Path,
-    solver: Box<dyn Solver>,
-    options: &RunOptions,
-) -> Result<RunSummary, RunError> {
+pub fn run_with_solver(scene: &Scene, out_dir: &Path, solver: Box<dyn Solver>, options: &RunOptions) -> Result<RunSummary, RunError> {
     std::fs::create_dir_all(out_dir).map_err(io_err(out_dir))?;
     let mut run = Runner::new(scene, out_dir, solver, Instant::now(), options, None)?;
     let result = run.go();
@@ -329,10 +325,8 @@ impl<'a> Runner<'a> {
         };
         let progress = if options.progress && std::io::stderr().is_terminal() {
             let bar = ProgressBar::new(scene.steps());
-            let style = ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:40}] {pos}/{len} steps  {per_sec}  ETA {eta}  {msg}",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar());
+            let style = ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps  {per_sec}  ETA {eta}  {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar());
             bar.set_style(style.progress_chars("=> "));
             bar
         } else {

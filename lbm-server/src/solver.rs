@@ -240,4 +240,3 @@ pub fn resume_common(state: &SolverState, backend: &str, sizes: &[usize], map: &
     anyhow::ensure!(r.is_empty(), "the checkpoint's grains are off their painted centres");
     Ok(())
 }
-

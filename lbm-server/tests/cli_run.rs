@@ -3,10 +3,10 @@
 //! the last good state behind. Backend from LBM_BACKEND (run with LBM_BACKEND=cpu while
 //! the GPU backend is not built).
 
+use lbm_server::backend::{make_solver, Backend};
 use lbm_server::output::vtk::{read_vti, VtiData};
 use lbm_server::run::{run_scene, run_with_solver, Guard, RunError, RunOptions};
 use lbm_server::scene::Scene;
-use lbm_server::backend::{make_solver, Backend};
 use lbm_server::solver::{Diagnostics, Fields, Solver};
 
 /// 12 x 12 x 10 fluid nodes between two walls (12^3 grid), a drop on the wetting floor.
@@ -316,7 +316,8 @@ fn grains_run_writes_loads_and_accounts_moved_water() {
     std::fs::write(dir.path().join("pack.csv"), pack).expect("write csv");
     let out = dir.path().join("out");
     // The backend follows LBM_BACKEND (the binary's default), like the rest of this file.
-    let run = std::process::Command::new(exe).arg("run").arg("--no-progress").arg("--out").arg(&out).arg(&scene_path).output().expect("spawn");
+    let run =
+        std::process::Command::new(exe).arg("run").arg("--no-progress").arg("--out").arg(&out).arg(&scene_path).output().expect("spawn");
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "run failed:\n{stderr}");
     assert!(stderr.contains("grains          2 (1 moving)"), "{stderr}");
@@ -395,7 +396,8 @@ fn grains_run_writes_loads_and_accounts_moved_water() {
         assert!((books / v0 - 1.0 - r[rel]).abs() < 1e-9, "drift column is not the conserved water at step {}", r[0]);
     }
 
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary")).expect("json");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary")).expect("json");
     assert_eq!(summary["termination"]["kind"], "completed");
     assert_eq!(summary["grains"], 2);
 }
@@ -429,7 +431,9 @@ fn a_resumed_run_writes_what_the_uninterrupted_one_does() {
         std::fs::write(&path, text).expect("write scene");
         Scene::from_file(&path).expect("scene")
     };
-    let longer = |steps: u64| GRAINS_SCENE.replace("\nsteps = 200\nevery_steps = 50\n", &format!("\nsteps = {steps}\nevery_steps = 50\nvtk_every_steps = 100\n"));
+    let longer = |steps: u64| {
+        GRAINS_SCENE.replace("\nsteps = 200\nevery_steps = 50\n", &format!("\nsteps = {steps}\nevery_steps = 50\nvtk_every_steps = 100\n"))
+    };
     let full = scene_of(longer(300));
     let (a, b) = (dir.path().join("through"), dir.path().join("stopped"));
     let backend = Backend::from_env();

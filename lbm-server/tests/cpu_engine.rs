@@ -5,9 +5,9 @@
 
 mod common;
 use common::agreement::*;
+use lbm_server::backend::{make_solver, Backend};
 use lbm_server::lattice::LatticeKind;
 use lbm_server::physics::params::{Collision, ViscosityBlend};
-use lbm_server::backend::{make_solver, Backend};
 use lbm_server::solver::Solver;
 
 fn pair(s: &lbm_server::grid::Setup) -> (Box<dyn Solver>, Box<dyn Solver>) {

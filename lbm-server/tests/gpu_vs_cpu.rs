@@ -11,11 +11,11 @@
 
 mod common;
 use common::agreement::{grain_setup, max_diff, moving_setup, scale, setup};
+use lbm_server::backend::{make_solver, Backend};
 use lbm_server::gpu::{shared_context, GpuSolver};
 use lbm_server::grid::Setup;
 use lbm_server::lattice::LatticeKind;
 use lbm_server::physics::params::{Collision, ViscosityBlend};
-use lbm_server::backend::{make_solver, Backend};
 use lbm_server::solver::Solver;
 
 fn reference(s: &Setup) -> Box<dyn Solver> {

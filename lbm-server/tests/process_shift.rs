@@ -14,11 +14,11 @@
 mod common;
 use common::*;
 use lbm_server::analysis::water::water_state;
+use lbm_server::backend::{make_solver, Backend};
 use lbm_server::grid::{profile, Dims, Setup};
 use lbm_server::particles::{paint, Sphere};
 use lbm_server::process::relax::{interface_area, relax, Criterion};
 use lbm_server::process::shift::{shift, SUB_SHIFT_LU};
-use lbm_server::backend::{make_solver, Backend};
 use lbm_server::solver::Solver;
 use std::f64::consts::PI;
 
@@ -58,7 +58,11 @@ fn one_shift_moves_a_drop_surface_by_dxi() {
         assert!(dg.max_speed < 2e-3, "flow not at rest after the shift: {}", dg.max_speed);
         rows.push(vec![dxi, re, added, area * d, sphere, moved]);
     }
-    write_csv("shift_drop.csv", "dxi_lu,radius_lu,subshift_added_lu3,area_times_subshift_lu3,sphere_area_times_subshift_lu3,radius_moved_lu", &rows);
+    write_csv(
+        "shift_drop.csv",
+        "dxi_lu,radius_lu,subshift_added_lu3,area_times_subshift_lu3,sphere_area_times_subshift_lu3,radius_moved_lu",
+        &rows,
+    );
     // A single shift beyond W/4 is refused and leaves the water alone.
     let before = s.diagnostics().unwrap().water_volume;
     let e = s.shift_interface(-1.5).unwrap_err().to_string();
@@ -148,5 +152,3 @@ fn saturation_follows_the_shifts_and_relaxation_keeps_the_water() {
     }
     write_csv("shift_packing.csv", "shift,dxi_lu,saturation,relax_steps,converged,water_drift_rel", &rows);
 }
-
-

@@ -81,9 +81,7 @@ fn csv_grains_follow_toml_grains_and_convert_the_same_way() {
          10e-6, 7e-6, 3.5e-6, 2.25e-6, 0, 0, 0, 0, 0, 0, 1e5\n",
     )
     .expect("csv");
-    let text = format!(
-        "grains_csv = \"packs/p.csv\"\n{BASE}\n[[grains]]\ncentre_m = [2e-6, 2e-6, 4e-6]\nradius_m = 2e-6\n"
-    );
+    let text = format!("grains_csv = \"packs/p.csv\"\n{BASE}\n[[grains]]\ncentre_m = [2e-6, 2e-6, 4e-6]\nradius_m = 2e-6\n");
     let path = dir.path().join("scene.toml");
     std::fs::write(&path, text).expect("scene");
     let s = Scene::from_file(&path).expect("scene");

@@ -12,7 +12,7 @@ mod common;
 
 use protocol::handshake::{Accepted, GrainSpec, Hello, Layout};
 use protocol::transport::{no_hook, session_leftovers, ClientLink, PeerState};
-use protocol::wire::{Command, GrainLoad, GrainState, ReplyHeader, StepHeader, Status};
+use protocol::wire::{Command, GrainLoad, GrainState, ReplyHeader, Status, StepHeader};
 use protocol::ProtocolError;
 use std::process::{Child, Command as Process, Stdio};
 use std::time::{Duration, Instant};
@@ -317,7 +317,14 @@ fn a_stopped_server_ends_the_client_wait_and_a_busy_one_does_not() {
     assert_eq!(r.status, Status::Ok as u32, "{}", r.message_text());
     println!("busy interval answered after {:?} (stall timeout {limit:?})", t.elapsed());
     // Stopped while it works on the next, long interval.
-    let head = StepHeader { session_key: acc.session_key, sequence: 2, time_s: 3000.0 * acc.dt_s, advance_s: 2e4 * acc.dt_s, grain_count: 2, ..Default::default() };
+    let head = StepHeader {
+        session_key: acc.session_key,
+        sequence: 2,
+        time_s: 3000.0 * acc.dt_s,
+        advance_s: 2e4 * acc.dt_s,
+        grain_count: 2,
+        ..Default::default()
+    };
     c.step(&head, |i| g[i]).expect("send");
     std::thread::sleep(Duration::from_millis(300));
     let pid = server.id().to_string();
@@ -480,7 +487,8 @@ fn served_evaporation_and_water_analysis() {
     let acc = acc.expect("accepted");
     let (key, dt) = (acc.session_key, acc.dt_s);
     let g = states(&CENTRES);
-    let head = |seq: u64, t: f64, n: f64| StepHeader { session_key: key, sequence: seq, time_s: t * dt, advance_s: n * dt, ..Default::default() };
+    let head =
+        |seq: u64, t: f64, n: f64| StepHeader { session_key: key, sequence: seq, time_s: t * dt, advance_s: n * dt, ..Default::default() };
     let (h, _) = request_with(&mut c, StepHeader { flags: FLAG_ANALYSIS | FLAG_DIAGNOSTICS, ..head(1, 0.0, 200.0) }, &g);
     assert_eq!(h.status, Status::Ok as u32, "{}", h.message_text());
     assert_eq!(h.analysis_fresh, 1);
@@ -554,7 +562,14 @@ fn a_resumed_session_continues_bit_for_bit() {
         for (i, seq) in seqs.enumerate() {
             let flags = if seq == ckpt_at { FLAG_CHECKPOINT } else { 0 };
             let t = (seq - 1) as f64 * 37.0 * dt;
-            let hd = StepHeader { session_key: acc.session_key, sequence: i as u64 + 1, time_s: t, advance_s: 37.0 * dt, flags, ..Default::default() };
+            let hd = StepHeader {
+                session_key: acc.session_key,
+                sequence: i as u64 + 1,
+                time_s: t,
+                advance_s: 37.0 * dt,
+                flags,
+                ..Default::default()
+            };
             let (r, l) = request_with(&mut c, hd, &moving(seq));
             assert_eq!(r.status, Status::Ok as u32, "{tag}: {}", r.message_text());
             out.push(l);

@@ -25,7 +25,6 @@ mod common;
 use common::*;
 use lbm_server::grid::{profile, Dims, Setup};
 
-
 /// Area of a circular segment of radius r cut at angle theta (cap area above the wall).
 fn seg_area(r: f64, theta: f64) -> f64 {
     r * r * (theta - theta.sin() * theta.cos())

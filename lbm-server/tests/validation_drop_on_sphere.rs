@@ -120,7 +120,11 @@ fn drop_on_sphere_apparent_angle() {
     let right = apparent_angle(90.0, 36, 8.0, 7.0);
     let coarse = apparent_angle(45.0, 36, 8.0, 7.0) - 45.0;
     let fine = apparent_angle(45.0, 44, 12.0, 10.0) - 45.0;
-    write_csv("drop_on_sphere.csv", "theta,rs,apparent", &[vec![90.0, 8.0, right], vec![45.0, 8.0, 45.0 + coarse], vec![45.0, 12.0, 45.0 + fine]]);
+    write_csv(
+        "drop_on_sphere.csv",
+        "theta,rs,apparent",
+        &[vec![90.0, 8.0, right], vec![45.0, 8.0, 45.0 + coarse], vec![45.0, 12.0, 45.0 + fine]],
+    );
     assert!((right - 90.0).abs() < 5.0, "90 deg imposed, {right:.2} apparent");
     assert!(coarse.abs() < 4.0 && fine.abs() < 2.5, "45 deg bias {coarse:.2} (Rs 8), {fine:.2} (Rs 12)");
     assert!(fine.abs() < coarse.abs(), "the bias must fall with resolution: {coarse:.2} -> {fine:.2}");

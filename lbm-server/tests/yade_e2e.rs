@@ -91,7 +91,11 @@ fn yade_fixed_bridge_gets_the_standalone_force() {
             // The protocol carries the f64 unchanged; only the JSON between the script and
             // this test rounds (serde_json parses to within 1 ulp).
             let ulp = 2.0 * f64::EPSILON * want.force_n[i][a].abs();
-            assert!((got[a] - want.force_n[i][a]).abs() <= ulp, "grain {i} axis {a}: YADE received {got:?}, standalone {:?}", want.force_n[i]);
+            assert!(
+                (got[a] - want.force_n[i][a]).abs() <= ulp,
+                "grain {i} axis {a}: YADE received {got:?}, standalone {:?}",
+                want.force_n[i]
+            );
             assert_eq!(applied[a], got[a], "grain {i}: YADE set {applied:?}, received {got:?}");
         }
     }

@@ -48,7 +48,11 @@ fn hysteresis(args: &[&str], limit: Duration) -> (bool, String) {
             let _ = Command::new("pkill").args(["-9", "-P", &child.id().to_string()]).status();
             let _ = child.kill();
             let o = child.wait_with_output().expect("output");
-            panic!("hysteresis.py still running after {limit:?}:\n{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+            panic!(
+                "hysteresis.py still running after {limit:?}:\n{}{}",
+                String::from_utf8_lossy(&o.stdout),
+                String::from_utf8_lossy(&o.stderr)
+            );
         }
         std::thread::sleep(Duration::from_millis(50));
     }
@@ -106,7 +110,11 @@ fn default_run_shows_drying_suction_above_wetting() {
     // Eq. 11 against the grain-force form.
     for r in &rs {
         let (a, b) = (num(r, "p_cap_kpa"), num(r, "p_cap_grain_kpa"));
-        assert!((a - b).abs() <= 0.05 + 0.05 * a.abs().max(b.abs()), "point {}: p_cap {a} kPa (eq. 11) vs {b} kPa (grain form)", r["point"]);
+        assert!(
+            (a - b).abs() <= 0.05 + 0.05 * a.abs().max(b.abs()),
+            "point {}: p_cap {a} kPa (eq. 11) vs {b} kPa (grain form)",
+            r["point"]
+        );
     }
     // Hysteresis (paper Fig. 3): at every wetting state of the upper funicular and capillary
     // range (Sr >= 0.55) the drying branch (start included, linear interpolation at the
@@ -180,8 +188,24 @@ fn default_run_shows_drying_suction_above_wetting() {
 // The first default path (water box 1 lu inside the walls, shifts of ~0.15 in Sr) with every
 // relaxation cut at 300 steps: the resume must reproduce a state caught mid-way.
 const SMALL: [&str; 18] = [
-    "--grains", "12", "--margin-lu", "3", "--relax-max", "300", "--start-relax-max", "300", "--relax-every", "100",
-    "--max-points", "3", "--vtk-at", "", "--inset-lu", "1", "--dsr", "0.15",
+    "--grains",
+    "12",
+    "--margin-lu",
+    "3",
+    "--relax-max",
+    "300",
+    "--start-relax-max",
+    "300",
+    "--relax-every",
+    "100",
+    "--max-points",
+    "3",
+    "--vtk-at",
+    "",
+    "--inset-lu",
+    "1",
+    "--dsr",
+    "0.15",
 ];
 
 #[test]

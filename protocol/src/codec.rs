@@ -30,17 +30,14 @@ pub fn encode<T: Serialize>(message: &T) -> Result<Vec<u8>, ProtocolError> {
 
 pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ProtocolError> {
     if bytes.len() < PREFIX || bytes[..8] != MAGIC {
-        return Err(ProtocolError::Codec(format!(
-            "not an lbmdem control message ({} bytes, no LBMDEM magic at the start)",
-            bytes.len()
-        )));
+        return Err(ProtocolError::Codec(format!("not an lbmdem control message ({} bytes, no LBMDEM magic at the start)", bytes.len())));
     }
     let theirs = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
     if theirs != PROTOCOL_VERSION {
         return Err(ProtocolError::Version { ours: PROTOCOL_VERSION, theirs });
     }
-    let (value, used) = bincode::serde::decode_from_slice(&bytes[PREFIX..], config())
-        .map_err(|e| ProtocolError::Codec(format!("decoding: {e}")))?;
+    let (value, used) =
+        bincode::serde::decode_from_slice(&bytes[PREFIX..], config()).map_err(|e| ProtocolError::Codec(format!("decoding: {e}")))?;
     if PREFIX + used != bytes.len() {
         return Err(ProtocolError::Codec(format!("{} trailing bytes after the message", bytes.len() - PREFIX - used)));
     }

@@ -46,9 +46,7 @@ impl Layout {
         if *self == ours {
             return None;
         }
-        let show = |l: &Layout| {
-            l.types.iter().map(|t| format!("{} {} B align {}", t.name, t.size, t.align)).collect::<Vec<_>>().join(", ")
-        };
+        let show = |l: &Layout| l.types.iter().map(|t| format!("{} {} B align {}", t.name, t.size, t.align)).collect::<Vec<_>>().join(", ");
         Some(format!("peer has [{}], this side has [{}]", show(self), show(&ours)))
     }
 }
@@ -143,13 +141,17 @@ pub struct Accepted {
 pub enum ControlRequest {
     Hello(Box<Hello>),
     /// The client ends the session; the server replies `Bye` and exits.
-    Goodbye { reason: String },
+    Goodbye {
+        reason: String,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum ControlReply {
     Accepted(Box<Accepted>),
     /// The handshake was refused; the server exits.
-    Refused { reason: String },
+    Refused {
+        reason: String,
+    },
     Bye,
 }

@@ -267,13 +267,9 @@ impl Common {
             return Err(ProtocolError::SessionInUse { id: session.into(), role: if server { "server" } else { "client" }, node: own });
         }
         let node = make_node(&own, signals)?;
-        let (out, inn) = if server {
-            (Channel::ControlReply, Channel::ControlRequest)
-        } else {
-            (Channel::ControlRequest, Channel::ControlReply)
-        };
-        let (notify, listen) =
-            if server { (Channel::WakeClient, Channel::WakeServer) } else { (Channel::WakeServer, Channel::WakeClient) };
+        let (out, inn) =
+            if server { (Channel::ControlReply, Channel::ControlRequest) } else { (Channel::ControlRequest, Channel::ControlReply) };
+        let (notify, listen) = if server { (Channel::WakeClient, Channel::WakeServer) } else { (Channel::WakeServer, Channel::WakeClient) };
         let control_out = bytes_pub(&node, session, out)?;
         let control_in = bytes_sub(&node, session, inn)?;
         let (wake_peer, woken) = event_ports(&node, session, notify, listen)?;
@@ -362,7 +358,10 @@ impl Common {
         }
         match self.watch.cpu {
             Some((used, since)) if used == cpu => (now - since >= limit).then(|| {
-                format!("its process (pid {pid}) has used no CPU time for {:.1} s while its answer is due (deadlocked?)", limit.as_secs_f64())
+                format!(
+                    "its process (pid {pid}) has used no CPU time for {:.1} s while its answer is due (deadlocked?)",
+                    limit.as_secs_f64()
+                )
             }),
             _ => {
                 self.watch.cpu = Some((cpu, now));

@@ -11,7 +11,7 @@
 use crate::LbmdemError;
 use protocol::handshake::{Accepted, GrainSpec, Hello};
 use protocol::transport::{node_state, ClientLink};
-use protocol::wire::{Command as WireCommand, GrainState, StepHeader, Status};
+use protocol::wire::{Command as WireCommand, GrainState, Status, StepHeader};
 use protocol::ProtocolError;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -213,12 +213,9 @@ impl Bridge {
             (None, None) => std::env::temp_dir().join(format!("lbmdem-{session}.log")),
         };
         // A resumed session appends to the log of the run it continues.
-        let log_file = if resume.is_some() {
-            std::fs::OpenOptions::new().create(true).append(true).open(&log)
-        } else {
-            std::fs::File::create(&log)
-        }
-        .map_err(|e| LbmdemError::new_err(format!("cannot write {}: {e}", log.display())))?;
+        let log_file =
+            if resume.is_some() { std::fs::OpenOptions::new().create(true).append(true).open(&log) } else { std::fs::File::create(&log) }
+                .map_err(|e| LbmdemError::new_err(format!("cannot write {}: {e}", log.display())))?;
         let log_err = log_file.try_clone().map_err(|e| LbmdemError::new_err(e.to_string()))?;
         let mut cmd = Command::new(&exe);
         cmd.args(["serve", "--session", &session, "--parent-pid", &std::process::id().to_string()])

@@ -16,12 +16,7 @@ use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyTuple};
 
-create_exception!(
-    lbmdem,
-    LbmdemError,
-    PyRuntimeError,
-    "Error raised by lbmdem (server not found, protocol mismatch, peer gone, ...)."
-);
+create_exception!(lbmdem, LbmdemError, PyRuntimeError, "Error raised by lbmdem (server not found, protocol mismatch, peer gone, ...).");
 
 /// Name of the solver executable that `server_path` looks for.
 const SERVER_EXE: &str = "lbm-server";
@@ -35,10 +30,7 @@ fn is_executable_file(path: &Path) -> bool {
 /// Directory of the installed `lbmdem` package (the folder holding `__init__.py` and this
 /// extension), where build_plugin.sh puts a copy of `lbm-server`.
 fn package_dir(py: Python<'_>) -> PyResult<PathBuf> {
-    let file: PathBuf = py
-        .import("lbmdem")?
-        .getattr(intern!(py, "__file__"))?
-        .extract()?;
+    let file: PathBuf = py.import("lbmdem")?.getattr(intern!(py, "__file__"))?.extract()?;
     Ok(file.parent().map(Path::to_path_buf).unwrap_or_default())
 }
 
@@ -53,10 +45,7 @@ pub(crate) fn server_path(py: Python<'_>) -> PyResult<PathBuf> {
         if is_executable_file(&path) {
             return Ok(path);
         }
-        return Err(LbmdemError::new_err(format!(
-            "{SERVER_ENV}={} is not an executable file",
-            path.display()
-        )));
+        return Err(LbmdemError::new_err(format!("{SERVER_ENV}={} is not an executable file", path.display())));
     }
     let mut tried = vec![format!("${SERVER_ENV} (not set)")];
     let beside = package_dir(py)?.join(SERVER_EXE);
@@ -71,10 +60,7 @@ pub(crate) fn server_path(py: Python<'_>) -> PyResult<PathBuf> {
             return Ok(candidate);
         }
     }
-    tried.push(format!(
-        "{SERVER_EXE} on PATH ({})",
-        path_var.to_string_lossy()
-    ));
+    tried.push(format!("{SERVER_EXE} on PATH ({})", path_var.to_string_lossy()));
     Err(LbmdemError::new_err(format!(
         "cannot find the {SERVER_EXE} executable; tried: {} (build and install it with \
          scripts/build_plugin.sh, or set {SERVER_ENV})",
@@ -94,10 +80,7 @@ fn push_vec3(out: &mut Vec<f64>, v: &Bound<'_, PyAny>) -> PyResult<()> {
 /// YADE sphere bodies) through attribute look-ups from Rust and returns
 /// `(ids, pos, vel, ang_vel, radius)` as flat lists (`pos` is x0, y0, z0, x1, ...).
 #[pyfunction]
-fn _gather_bench<'py>(
-    py: Python<'py>,
-    bodies: &Bound<'py, PyList>,
-) -> PyResult<Bound<'py, PyTuple>> {
+fn _gather_bench<'py>(py: Python<'py>, bodies: &Bound<'py, PyList>) -> PyResult<Bound<'py, PyTuple>> {
     let n = bodies.len();
     let (mut ids, mut radius) = (Vec::<i64>::with_capacity(n), Vec::<f64>::with_capacity(n));
     let mut pos = Vec::<f64>::with_capacity(3 * n);
@@ -109,11 +92,7 @@ fn _gather_bench<'py>(
         push_vec3(&mut pos, &state.getattr(intern!(py, "pos"))?)?;
         push_vec3(&mut vel, &state.getattr(intern!(py, "vel"))?)?;
         push_vec3(&mut ang_vel, &state.getattr(intern!(py, "angVel"))?)?;
-        radius.push(
-            b.getattr(intern!(py, "shape"))?
-                .getattr(intern!(py, "radius"))?
-                .extract()?,
-        );
+        radius.push(b.getattr(intern!(py, "shape"))?.getattr(intern!(py, "radius"))?.extract()?);
     }
     PyTuple::new(
         py,

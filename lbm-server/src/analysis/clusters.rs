@@ -76,7 +76,13 @@ fn half_stencil(c: Connectivity) -> Vec<[i64; 3]> {
                     Connectivity::Full => nonzero >= 1,
                 };
                 // "Before" in scan order: the first nonzero of (dz, dy, dx) is negative.
-                let before = if dz != 0 { dz < 0 } else if dy != 0 { dy < 0 } else { dx < 0 };
+                let before = if dz != 0 {
+                    dz < 0
+                } else if dy != 0 {
+                    dy < 0
+                } else {
+                    dx < 0
+                };
                 if keep && before {
                     out.push([dx, dy, dz]);
                 }
@@ -195,10 +201,12 @@ mod tests {
     }
 
     fn mask_of(dims: Dims, f: impl Fn(usize, usize, usize) -> bool) -> Vec<bool> {
-        (0..dims.count()).map(|k| {
-            let [x, y, z] = dims.coords(k);
-            f(x, y, z)
-        }).collect()
+        (0..dims.count())
+            .map(|k| {
+                let [x, y, z] = dims.coords(k);
+                f(x, y, z)
+            })
+            .collect()
     }
 
     #[test]
@@ -240,8 +248,8 @@ mod tests {
     #[test]
     fn touching_by_a_face_joins_touching_by_an_edge_only_with_full_connectivity() {
         let dims = Dims::new(8, 8, 8);
-        let cube = |x0: usize, y0: usize, z0: usize| move |x: usize, y: usize, z: usize| {
-            (x0..x0 + 2).contains(&x) && (y0..y0 + 2).contains(&y) && (z0..z0 + 2).contains(&z)
+        let cube = |x0: usize, y0: usize, z0: usize| {
+            move |x: usize, y: usize, z: usize| (x0..x0 + 2).contains(&x) && (y0..y0 + 2).contains(&y) && (z0..z0 + 2).contains(&z)
         };
         let (a, b, e) = (cube(1, 1, 1), cube(3, 1, 1), cube(3, 3, 1));
         let faces = mask_of(dims, |x, y, z| a(x, y, z) || b(x, y, z));

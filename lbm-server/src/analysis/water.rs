@@ -84,7 +84,11 @@ impl WaterState {
     /// Share of the water in the largest cluster.
     pub fn largest_cluster_share(&self) -> f64 {
         let max = self.clusters.iter().map(|c| c.volume).fold(0.0, f64::max);
-        if self.water_volume > 0.0 { max / self.water_volume } else { 0.0 }
+        if self.water_volume > 0.0 {
+            max / self.water_volume
+        } else {
+            0.0
+        }
     }
 }
 

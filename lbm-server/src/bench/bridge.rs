@@ -10,12 +10,12 @@
 //! 10 lu between the second sphere and the first one's image along z, so no second bridge
 //! forms.
 
+use crate::backend::{make_solver, Backend};
 use crate::grid::{profile, Dims, Setup};
 use crate::lattice::LatticeKind;
 use crate::particles::{paint, Sphere};
 use crate::physics::params::{Collision, LatticeParams, ViscosityBlend};
 use crate::reference::bridge::{from_gap_volume, Bridge};
-use crate::backend::{make_solver, Backend};
 use serde::Serialize;
 use std::f64::consts::PI;
 use std::time::Instant;

@@ -4,10 +4,10 @@
 //! over the whole run and the Laplace error of dp = mean p inside (r < R - W) minus mean p
 //! outside (r > R + 2W) against 2 gamma / R, as lbmpy_laplace.py measures it.
 
+use crate::backend::{make_solver, Backend};
 use crate::grid::{profile, Dims, Setup};
 use crate::lattice::LatticeKind;
 use crate::physics::params::LatticeParams;
-use crate::backend::{make_solver, Backend};
 use serde::Serialize;
 use std::time::Instant;
 

@@ -12,8 +12,8 @@ pub mod host;
 pub mod laplace;
 pub mod water;
 
-use crate::gpu::{shared_context, GpuSolver};
 use crate::backend::{make_solver, Backend};
+use crate::gpu::{shared_context, GpuSolver};
 use crate::grid::{profile, Dims, Setup};
 use crate::lattice::LatticeKind;
 use crate::physics::params::{Collision, LatticeParams, ViscosityBlend};
@@ -141,7 +141,13 @@ pub fn packed_setup(n: usize, lg: LatticeKind, lh: LatticeKind) -> Setup {
 }
 
 /// Run the benchmark on `backend`; `steps` per case (after `steps / 5` warm-up steps).
-pub fn run_bench(sizes: &[usize], lattices: &[(LatticeKind, LatticeKind)], steps: u64, backend: Backend, packed: bool) -> anyhow::Result<BenchReport> {
+pub fn run_bench(
+    sizes: &[usize],
+    lattices: &[(LatticeKind, LatticeKind)],
+    steps: u64,
+    backend: Backend,
+    packed: bool,
+) -> anyhow::Result<BenchReport> {
     let backend = backend.resolve().0;
     let gpu = backend == Backend::Gpu;
     let (adapter, bw, peak) = if gpu {
@@ -160,7 +166,10 @@ pub fn run_bench(sizes: &[usize], lattices: &[(LatticeKind, LatticeKind)], steps
                 let b = s.memory_plan().bytes_per_node_step();
                 (Box::new(s), b)
             } else {
-                (make_solver(&setup, backend)?, crate::cpu::traffic_per_node_step(&setup.params, if backend == Backend::Reference { 8 } else { 4 }))
+                (
+                    make_solver(&setup, backend)?,
+                    crate::cpu::traffic_per_node_step(&setup.params, if backend == Backend::Reference { 8 } else { 4 }),
+                )
             };
             name = s.backend();
             s.advance((steps / 5).max(2))?;

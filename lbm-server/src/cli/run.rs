@@ -2,8 +2,8 @@
 //! [--resume]`.
 
 use anyhow::Context;
-use lbm_server::run::{run_scene, RunOptions};
 use lbm_server::backend::Backend;
+use lbm_server::run::{run_scene, RunOptions};
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -36,8 +36,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let s = match run_scene(&scene, &args.out, backend, &options) {
         Ok(s) => s,
         // Refused before the run started: no summary.json was written.
-        Err(e @ lbm_server::run::RunError::Checkpoint(_)) => return Err(e).with_context(|| format!("run of {} failed", args.scene.display())),
-        Err(e) => return Err(e).with_context(|| format!("run of {} failed (see {})", args.scene.display(), args.out.join("summary.json").display())),
+        Err(e @ lbm_server::run::RunError::Checkpoint(_)) => {
+            return Err(e).with_context(|| format!("run of {} failed", args.scene.display()))
+        }
+        Err(e) => {
+            return Err(e)
+                .with_context(|| format!("run of {} failed (see {})", args.scene.display(), args.out.join("summary.json").display()))
+        }
     };
     println!(
         "done: {} steps on {} in {:.1} s ({:.2} MLUPS); water volume change {:+.3e}; output in {}",

@@ -1,8 +1,8 @@
 //! `lbm-server serve --session ID`: serve one coupled session to a DEM code over iceoryx2
 //! (normally started by the `lbmdem` Python module, not by hand).
 
-use lbm_server::server::{serve, ServeOptions};
 use lbm_server::backend::Backend;
+use lbm_server::server::{serve, ServeOptions};
 use std::time::Duration;
 
 #[derive(Debug, clap::Args)]

@@ -335,7 +335,9 @@ pub fn phase<T: Real, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Span, hlinks: &[L
     let (y, x0) = (r0 / nx, r0 % nx);
     let hb = block(H::Q, nx, ctx.ny);
     let hown = &ctx.h[z * hb..(z + 1) * hb];
-    let hin = incoming::<T::Pop, H>((nx, ctx.ny, ctx.nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T>(hown, &hlinks[sp.h_links()], o));
+    let hin = incoming::<T::Pop, H>((nx, ctx.ny, ctx.nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| {
+        bounce_h::<T>(hown, &hlinks[sp.h_links()], o)
+    });
     phi_sum::<T, H>(&mut phi_plane[r0..r0 + len], &hin, &ctx.flags[z * plane + r0..z * plane + r0 + len]);
 }
 
@@ -376,7 +378,15 @@ pub enum Out<'a, T: Real> {
 
 /// The update of one span; see the module comment and docs/model.md.
 #[allow(clippy::too_many_arguments)]
-pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Span, glinks: &[Link<T>], hlinks: &[Link<T>], sc: &mut Scratch<T>, out: Out<T>) {
+pub fn collide<T: Real, G: Stencil, H: Stencil>(
+    ctx: &Ctx<T>,
+    z: usize,
+    sp: &Span,
+    glinks: &[Link<T>],
+    hlinks: &[Link<T>],
+    sc: &mut Scratch<T>,
+    out: Out<T>,
+) {
     let (nx, ny, nz) = (ctx.nx, ctx.ny, ctx.nz);
     let plane = nx * ny;
     let (r0, len) = (sp.r0 as usize, sp.len as usize);
@@ -493,7 +503,8 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(ctx: &Ctx<T>, z: usize, sp: &Spa
     // the rest population takes the remainder, so the node conserves its phi exactly.
     let hb = block(H::Q, nx, ny);
     let hown = &ctx.h[z * hb..(z + 1) * hb];
-    let hin = incoming::<T::Pop, H>((nx, ny, nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T>(hown, &hlinks[sp.h_links()], o));
+    let hin =
+        incoming::<T::Pop, H>((nx, ny, nz), ctx.h, (z, y, x0, len), sp.hmask, &mut sc.h, |o| bounce_h::<T>(hown, &hlinks[sp.h_links()], o));
     let (nrx, nry, nrz, lam) = (&v.nx[..len], &v.ny[..len], &v.nz[..len], &v.lam[..len]);
     let om = c.omega_phi;
     let hsum = &mut sc.hsum[..len];

@@ -367,7 +367,14 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                         if !self.is_fluid(src) {
                             let ratio = self.ratio_h(i, src);
                             let (from, to) = (kernel::local(H::Q, H::OPP[i], r as usize, nx) as u32, (i * CHUNK + n - n0) as u32);
-                            pl.hlinks.push(Link { r, i: i as u8, src: from, dst: to, scaled: ratio.is_some(), add: T::of(ratio.unwrap_or(1.0)) });
+                            pl.hlinks.push(Link {
+                                r,
+                                i: i as u8,
+                                src: from,
+                                dst: to,
+                                scaled: ratio.is_some(),
+                                add: T::of(ratio.unwrap_or(1.0)),
+                            });
                         }
                     }
                 }
@@ -424,15 +431,16 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let (nx, ny, nz) = (self.dims.nx, self.dims.ny, self.dims.nz);
         let ctx = Ctx { nx, ny, nz, g: &self.g, h: &self.h, phi: &self.phi, flags: &self.flags, c: &self.c };
         let planes = &self.planes;
-        self.g2.par_chunks_mut(kernel::block(G::Q, nx, ny)).zip(self.h2.par_chunks_mut(kernel::block(H::Q, nx, ny))).enumerate().for_each_init(
-            Scratch::<T>::default,
-            |sc, (z, (bg, bh))| {
+        self.g2
+            .par_chunks_mut(kernel::block(G::Q, nx, ny))
+            .zip(self.h2.par_chunks_mut(kernel::block(H::Q, nx, ny)))
+            .enumerate()
+            .for_each_init(Scratch::<T>::default, |sc, (z, (bg, bh))| {
                 let pl = &planes[z];
                 for sp in &pl.spans {
                     kernel::collide::<T, G, H>(&ctx, z, sp, &pl.glinks, &pl.hlinks, sc, Out::Post { g: &mut *bg, h: &mut *bh });
                 }
-            },
-        );
+            });
         std::mem::swap(&mut self.g, &mut self.g2);
         std::mem::swap(&mut self.h, &mut self.h2);
         self.step += 1;
@@ -441,7 +449,16 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
 
     /// Macroscopic values of every fluid node of plane z: f(plane-local node, phi, p, u).
     fn macros_plane(&self, z: usize, sc: &mut Scratch<T>, f: &mut dyn FnMut(usize, T, T, [T; 3])) {
-        let ctx = Ctx { nx: self.dims.nx, ny: self.dims.ny, nz: self.dims.nz, g: &self.g, h: &self.h, phi: &self.phi, flags: &self.flags, c: &self.c };
+        let ctx = Ctx {
+            nx: self.dims.nx,
+            ny: self.dims.ny,
+            nz: self.dims.nz,
+            g: &self.g,
+            h: &self.h,
+            phi: &self.phi,
+            flags: &self.flags,
+            c: &self.c,
+        };
         let pl = &self.planes[z];
         for sp in &pl.spans {
             kernel::collide::<T, G, H>(&ctx, z, sp, &pl.glinks, &pl.hlinks, sc, Out::Macro(&mut *f));

@@ -74,11 +74,19 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn maxv(self, o: Self) -> Self {
-        if self > o { self } else { o }
+        if self > o {
+            self
+        } else {
+            o
+        }
     }
     #[inline(always)]
     fn minv(self, o: Self) -> Self {
-        if self < o { self } else { o }
+        if self < o {
+            self
+        } else {
+            o
+        }
     }
     #[inline(always)]
     fn pop(x: Self) -> f64 {
@@ -133,11 +141,19 @@ impl Real for f32 {
     }
     #[inline(always)]
     fn maxv(self, o: Self) -> Self {
-        if self > o { self } else { o }
+        if self > o {
+            self
+        } else {
+            o
+        }
     }
     #[inline(always)]
     fn minv(self, o: Self) -> Self {
-        if self < o { self } else { o }
+        if self < o {
+            self
+        } else {
+            o
+        }
     }
     /// round(x 2^30), ties to even as WGSL's round() on the GPU, bit for bit. Written with
     /// the magic-number rounding (v + 1.5 2^23 puts round(v) in the low mantissa bits, for

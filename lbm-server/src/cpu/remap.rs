@@ -99,29 +99,35 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             .into_par_iter()
             .map(|z| {
                 let pl = &this.planes[z];
-                let g = pl.glinks.iter().map(|l| T::of(this.wall_g(z * plane + l.r as usize, l.i as usize, this.link_src::<G>(z, l.r, l.i)))).collect();
+                let g = pl
+                    .glinks
+                    .iter()
+                    .map(|l| T::of(this.wall_g(z * plane + l.r as usize, l.i as usize, this.link_src::<G>(z, l.r, l.i))))
+                    .collect();
                 let h = pl.hlinks.iter().map(|l| this.ratio_h(l.i as usize, this.link_src::<H>(z, l.r, l.i))).collect();
                 (g, h)
             })
             .collect();
         let nx = self.dims.nx;
         let (gq, hq) = (kernel::block(G::Q, nx, self.dims.ny), kernel::block(H::Q, nx, self.dims.ny));
-        self.planes.par_iter_mut().zip(self.g.par_chunks_mut(gq)).zip(self.h.par_chunks_mut(hq)).zip(fresh).for_each(|(((pl, g), h), (fg, fh))| {
-            for (l, new) in pl.glinks.iter_mut().zip(fg) {
-                g[kernel::local(G::Q, G::OPP[l.i as usize], l.r as usize, nx)] += l.add - new;
-                l.add = new;
-            }
-            for (l, new) in pl.hlinks.iter_mut().zip(fh) {
-                let old = if l.scaled { l.add.f64() } else { 1.0 };
-                let new_ratio = new.unwrap_or(1.0);
-                if old != new_ratio {
-                    let k = kernel::local(H::Q, H::OPP[l.i as usize], l.r as usize, nx);
-                    h[k] = T::pop_scale(h[k], T::of(old / new_ratio));
+        self.planes.par_iter_mut().zip(self.g.par_chunks_mut(gq)).zip(self.h.par_chunks_mut(hq)).zip(fresh).for_each(
+            |(((pl, g), h), (fg, fh))| {
+                for (l, new) in pl.glinks.iter_mut().zip(fg) {
+                    g[kernel::local(G::Q, G::OPP[l.i as usize], l.r as usize, nx)] += l.add - new;
+                    l.add = new;
                 }
-                l.scaled = new.is_some();
-                l.add = T::of(new_ratio);
-            }
-        });
+                for (l, new) in pl.hlinks.iter_mut().zip(fh) {
+                    let old = if l.scaled { l.add.f64() } else { 1.0 };
+                    let new_ratio = new.unwrap_or(1.0);
+                    if old != new_ratio {
+                        let k = kernel::local(H::Q, H::OPP[l.i as usize], l.r as usize, nx);
+                        h[k] = T::pop_scale(h[k], T::of(old / new_ratio));
+                    }
+                    l.scaled = new.is_some();
+                    l.add = T::of(new_ratio);
+                }
+            },
+        );
         true
     }
 

@@ -47,9 +47,14 @@ pub fn plan(s: usize, dims: Dims, flags: &[Flag], p: &LatticeParams, faces: &Lat
             return Ghost::Probe { k, w, a, d };
         }
     }
-    let mut m: Vec<(u32, f64)> = (1..faces.q()).map(|i| dims.neighbour(s, faces.e[i])).filter(|&m| flags[m] == FLUID).map(|m| (m as u32, 1.0)).collect();
+    let mut m: Vec<(u32, f64)> =
+        (1..faces.q()).map(|i| dims.neighbour(s, faces.e[i])).filter(|&m| flags[m] == FLUID).map(|m| (m as u32, 1.0)).collect();
     if m.is_empty() {
-        m = (1..lg.q()).map(|i| (dims.neighbour(s, lg.e[i]), lg.w[i])).filter(|&(m, _)| flags[m] == FLUID).map(|(m, w)| (m as u32, w)).collect();
+        m = (1..lg.q())
+            .map(|i| (dims.neighbour(s, lg.e[i]), lg.w[i]))
+            .filter(|&(m, _)| flags[m] == FLUID)
+            .map(|(m, w)| (m as u32, w))
+            .collect();
     }
     Ghost::Neighbours { m, a }
 }

@@ -133,8 +133,7 @@ mod tests {
 
     #[test]
     fn small_grid_is_one_chunk_each() {
-        let p = MemoryPlan::new(Dims::new(32, 32, 32), LatticeKind::D3Q19, LatticeKind::D3Q7, 0, 128 << 20, 1 << 31, 8)
-            .expect("plan");
+        let p = MemoryPlan::new(Dims::new(32, 32, 32), LatticeKind::D3Q19, LatticeKind::D3Q7, 0, 128 << 20, 1 << 31, 8).expect("plan");
         assert_eq!((p.g_chunks, p.h_chunks), (1, 1));
         assert_eq!(p.storage_bindings, 8);
     }
@@ -157,8 +156,7 @@ mod tests {
         let e = MemoryPlan::new(Dims::new(350, 350, 350), LatticeKind::D3Q19, LatticeKind::D3Q7, 0, 128 << 20, 1 << 31, 32)
             .expect_err("too large");
         assert!(e.to_string().contains("max storage binding"), "{e}");
-        let p = MemoryPlan::new(Dims::new(300, 300, 300), LatticeKind::D3Q19, LatticeKind::D3Q7, 0, 1 << 31, 1 << 31, 32)
-            .expect("plan");
+        let p = MemoryPlan::new(Dims::new(300, 300, 300), LatticeKind::D3Q19, LatticeKind::D3Q7, 0, 1 << 31, 1 << 31, 32).expect("plan");
         let e = p.check_budget(1 << 30, false).expect_err("over budget");
         assert!(e.to_string().contains("GiB"), "{e}");
     }

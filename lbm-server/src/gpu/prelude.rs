@@ -207,8 +207,8 @@ mod tests {
                 let pre = prelude(dims, &p, &plan);
                 for (name, k) in [("phase", PHASE), ("collide", COLLIDE), ("observe", OBSERVE), ("forces", FORCES), ("remap", REMAP)] {
                     let src = module_source(&pre, k);
-                    let module = naga::front::wgsl::parse_str(&src)
-                        .unwrap_or_else(|e| panic!("{name} ({lg:?}/{lh:?}): {}", e.emit_to_string(&src)));
+                    let module =
+                        naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{name} ({lg:?}/{lh:?}): {}", e.emit_to_string(&src)));
                     naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
                         .validate(&module)
                         .unwrap_or_else(|e| panic!("{name} ({lg:?}/{lh:?}) invalid: {e:?}"));

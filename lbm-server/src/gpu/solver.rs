@@ -180,7 +180,8 @@ fn plan_for(ctx: &GpuContext, dims: Dims, lg: LatticeKind, lh: LatticeKind, boun
         l.max_buffer_size,
         // The kernels' one uniform buffer (the step parameters) counts against the
         // combined buffer limit too.
-        l.max_storage_buffers_per_shader_stage.min(l.max_buffers_and_acceleration_structures_per_shader_stage.saturating_sub(UNIFORM_BINDINGS)),
+        l.max_storage_buffers_per_shader_stage
+            .min(l.max_buffers_and_acceleration_structures_per_shader_stage.saturating_sub(UNIFORM_BINDINGS)),
     )?;
     if let Some(b) = memory_budget(&ctx.report.device_type) {
         plan.check_budget(b, false)?;
@@ -257,8 +258,7 @@ impl GpuSolver {
         }
         let bbuf = init("boundary", bytemuck::cast_slice(&blist));
         drop(blist);
-        let mut glist: Vec<[u32; 16]> =
-            map.grains.iter().enumerate().map(|(g, sp)| grain_words(sp, slots[g + 1])).collect();
+        let mut glist: Vec<[u32; 16]> = map.grains.iter().enumerate().map(|(g, sp)| grain_words(sp, slots[g + 1])).collect();
         if glist.is_empty() {
             glist.push([0; 16]);
         }
@@ -517,8 +517,7 @@ impl GpuSolver {
 
     /// The grain table on the device (kinematics and segments).
     fn upload_grains(&self) {
-        let words: Vec<[u32; 16]> =
-            self.map.grains.iter().enumerate().map(|(g, sp)| grain_words(sp, self.slots[g + 1])).collect();
+        let words: Vec<[u32; 16]> = self.map.grains.iter().enumerate().map(|(g, sp)| grain_words(sp, self.slots[g + 1])).collect();
         if !words.is_empty() {
             self.ctx.queue.write_buffer(&self.grain_buf, 0, bytemuck::cast_slice(&words));
         }
@@ -872,16 +871,12 @@ impl Solver for GpuSolver {
         }
         let bytes = self.read(&self.outbuf, 0, (ng * LOAD_WORDS * 4) as u64, Some(enc))?;
         let v: &[f32] = bytemuck::cast_slice(&bytes);
-        Ok(v.chunks_exact(LOAD_WORDS)
-            .map(|w| GrainLoad::from_words(&w.iter().map(|&x| x as f64).collect::<Vec<_>>()))
-            .collect())
+        Ok(v.chunks_exact(LOAD_WORDS).map(|w| GrainLoad::from_words(&w.iter().map(|&x| x as f64).collect::<Vec<_>>())).collect())
     }
 }
 
 /// The process-wide GPU context (opened once; tests build many solvers on it).
 pub fn shared_context() -> Result<Arc<GpuContext>, GpuError> {
     static CTX: std::sync::OnceLock<Result<Arc<GpuContext>, String>> = std::sync::OnceLock::new();
-    CTX.get_or_init(|| GpuContext::new().map(Arc::new).map_err(|e| e.to_string()))
-        .clone()
-        .map_err(GpuError::Device)
+    CTX.get_or_init(|| GpuContext::new().map(Arc::new).map_err(|e| e.to_string())).clone().map_err(GpuError::Device)
 }

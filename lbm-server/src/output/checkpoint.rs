@@ -70,7 +70,10 @@ pub fn from_bytes<T: DeserializeOwned>(magic: [u8; 8], bytes: &[u8], name: &str)
         return Err(bad(format!("format {format} is not this server's format {FORMAT}")));
     }
     let body_len = u64::from_le_bytes(std::array::from_fn(|k| bytes[12 + k]));
-    let covered = (HEADER as u64).checked_add(body_len).filter(|&c| c < 1 << 48).ok_or_else(|| bad(format!("its header announces a body of {body_len} bytes")))? as usize;
+    let covered = (HEADER as u64)
+        .checked_add(body_len)
+        .filter(|&c| c < 1 << 48)
+        .ok_or_else(|| bad(format!("its header announces a body of {body_len} bytes")))? as usize;
     let blocks = covered.div_ceil(BLOCK);
     let expected = covered + 4 * blocks + 4;
     if bytes.len() != expected {

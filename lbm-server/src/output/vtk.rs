@@ -46,8 +46,7 @@ pub fn write_vti(path: &Path, fields: &Fields, units: &Units, origin_m: [f64; 3]
     let n = fields.dims.count();
     let solid = |k: usize| fields.flags[k] != FLUID;
     let phi: Vec<f32> = (0..n).map(|k| if solid(k) { 0.0 } else { fields.phi[k] as f32 }).collect();
-    let pressure: Vec<f32> =
-        (0..n).map(|k| if solid(k) { 0.0 } else { units.pressure_pa(fields.pressure[k]) as f32 }).collect();
+    let pressure: Vec<f32> = (0..n).map(|k| if solid(k) { 0.0 } else { units.pressure_pa(fields.pressure[k]) as f32 }).collect();
     let velocity: Vec<f32> = (0..n)
         .flat_map(|k| {
             let u = if solid(k) { [0.0; 3] } else { fields.velocity[k] };
@@ -193,13 +192,7 @@ pub fn read_vti(path: &Path) -> io::Result<Vti> {
         };
         arrays.push(VtiArray { name, components, data });
     }
-    Ok(Vti {
-        dims,
-        origin_m: [origin[0], origin[1], origin[2]],
-        spacing_m: [spacing[0], spacing[1], spacing[2]],
-        time_s,
-        arrays,
-    })
+    Ok(Vti { dims, origin_m: [origin[0], origin[1], origin[2]], spacing_m: [spacing[0], spacing[1], spacing[2]], time_s, arrays })
 }
 
 #[cfg(test)]
@@ -235,9 +228,7 @@ mod tests {
         // p_lu * rho dx^2/dt^2 = 1e-3 * 1000 * 1e4 Pa.
         assert!((p[1] as f64 - 1e4).abs() < 1e-2);
         assert_eq!(p[0], 0.0, "solid nodes hold zero");
-        let Some(VtiArray { data: VtiData::Float32(u), components: 3, .. }) = v.array("velocity_m_s") else {
-            panic!("velocity")
-        };
+        let Some(VtiArray { data: VtiData::Float32(u), components: 3, .. }) = v.array("velocity_m_s") else { panic!("velocity") };
         assert_eq!(u.len(), 3 * n);
         assert!((u[4] as f64 + 0.02 * 100.0).abs() < 1e-5);
         let Some(VtiArray { data: VtiData::UInt8(s), .. }) = v.array("solid") else { panic!("solid") };

@@ -155,8 +155,7 @@ impl SolidMap {
         }
         candidates.sort_unstable();
         candidates.dedup();
-        let painted: Vec<Sphere> =
-            self.grains.iter().zip(&self.painted).map(|(g, &c)| Sphere { centre: c, ..*g }).collect();
+        let painted: Vec<Sphere> = self.grains.iter().zip(&self.painted).map(|(g, &c)| Sphere { centre: c, ..*g }).collect();
         let mut changes = Vec::new();
         for n in candidates {
             // Walls and nodes inside their grain are solid whatever their neighbours.
@@ -289,7 +288,11 @@ impl SolidMap {
                     self.owner[n] = g as u32 + 1;
                     self.flags[n] = sp.material + 1;
                     remap.covered.push(n as u32);
-                } else if inside && self.owner[n] > 0 && self.owner[n] != g as u32 + 1 && !self.inside_painted(self.owner[n] as usize - 1, n) {
+                } else if inside
+                    && self.owner[n] > 0
+                    && self.owner[n] != g as u32 + 1
+                    && !self.inside_painted(self.owner[n] as usize - 1, n)
+                {
                     // Another grain's sealed pocket (particles::sealing_owner), now inside g.
                     touched[self.owner[n] as usize - 1] = true;
                     self.owner[n] = g as u32 + 1;
@@ -432,7 +435,12 @@ mod tests {
             assert_eq!(map.painted(), grains.iter().map(|g| g.centre).collect::<Vec<_>>(), "repaint {k}: not repainted");
             let want = fresh(&grains);
             let differ: Vec<usize> = (0..map.flags.len()).filter(|&n| (map.flags[n] == FLUID) != (want.flags[n] == FLUID)).collect();
-            assert!(differ.is_empty(), "repaint {k}: {} nodes differ from the fresh paint, first at {:?}", differ.len(), map.dims.coords(differ[0]));
+            assert!(
+                differ.is_empty(),
+                "repaint {k}: {} nodes differ from the fresh paint, first at {:?}",
+                differ.len(),
+                map.dims.coords(differ[0])
+            );
             assert_eq!(map.boundary().len(), want.boundary().len(), "repaint {k}");
             for n in 0..map.flags.len() {
                 if map.flags[n] == FLUID {

@@ -175,7 +175,10 @@ mod tests {
         // W = 4, and at least 6x smaller when W doubles.
         let worst = |w: f64| {
             let prof = |x: f64| 0.5 + 0.5 * (2.0 * x / w).tanh();
-            (0..100).map(|i| -5.0 + 0.1 * i as f64).map(|x| (wetting_ghost(prof(x), 4.0 / w, 1.0) - prof(x + 1.0)).abs()).fold(0.0, f64::max)
+            (0..100)
+                .map(|i| -5.0 + 0.1 * i as f64)
+                .map(|x| (wetting_ghost(prof(x), 4.0 / w, 1.0) - prof(x + 1.0)).abs())
+                .fold(0.0, f64::max)
         };
         let (e4, e8) = (worst(4.0), worst(8.0));
         assert!(e4 < 0.012, "W=4: {e4}");

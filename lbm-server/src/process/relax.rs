@@ -34,10 +34,8 @@ pub fn interface_motion(before: &Fields, f: &Fields, width: f64) -> f64 {
     if area <= 0.0 {
         return 0.0;
     }
-    let moved: f64 = (0..f.dims.count())
-        .filter(|&k| f.flags[k] == FLUID && before.flags[k] == FLUID)
-        .map(|k| (f.phi[k] - before.phi[k]).abs())
-        .sum();
+    let moved: f64 =
+        (0..f.dims.count()).filter(|&k| f.flags[k] == FLUID && before.flags[k] == FLUID).map(|k| (f.phi[k] - before.phi[k]).abs()).sum();
     moved / area
 }
 

@@ -264,11 +264,9 @@ pub fn validate(inputs: &[GrainInput], f: &SceneFile, geo: &Geometry, units: &Un
     for gi in inputs {
         let (g, src) = (&gi.grain, &gi.source);
         for a in 0..3 {
-            for (field, v) in [
-                (Field::Centre(a), g.centre_m[a]),
-                (Field::Velocity(a), g.velocity_m_s[a]),
-                (Field::Omega(a), g.angular_velocity_rad_s[a]),
-            ] {
+            for (field, v) in
+                [(Field::Centre(a), g.centre_m[a]), (Field::Velocity(a), g.velocity_m_s[a]), (Field::Omega(a), g.angular_velocity_rad_s[a])]
+            {
                 if !v.is_finite() {
                     return Err(SceneError::range(&src.place(field), "value", v, "a finite number", ""));
                 }
@@ -285,7 +283,10 @@ pub fn validate(inputs: &[GrainInput], f: &SceneFile, geo: &Geometry, units: &Un
                 "radius / domain.dx_m",
                 r,
                 "[2, inf) lattice units",
-                &format!("a grain needs a radius of at least 2 nodes ({} m here): raise radius_m or reduce domain.dx_m", RADIUS_MIN_LU * dx),
+                &format!(
+                    "a grain needs a radius of at least 2 nodes ({} m here): raise radius_m or reduce domain.dx_m",
+                    RADIUS_MIN_LU * dx
+                ),
             ));
         }
         for a in 0..3 {
@@ -334,19 +335,14 @@ pub fn validate(inputs: &[GrainInput], f: &SceneFile, geo: &Geometry, units: &Un
                 } else {
                     String::new()
                 };
-                let reach = if gap < 0.0 {
-                    "reaches into the wall layer".to_string()
-                } else {
-                    format!("comes within {gap:.3} lu of the wall")
-                };
+                let reach =
+                    if gap < 0.0 { "reaches into the wall layer".to_string() } else { format!("comes within {gap:.3} lu of the wall") };
                 return Err(grain_err(
                     src.place(Field::Whole),
                     format!(
                         "the grain {} at {} = {wall_m} m{when}: keep at least 1 lu ({dx} m) of fluid between a grain and a \
                          wall, i.e. radius_m + {dx} <= centre <= size - radius_m - {dx} along {} over the whole run",
-                        reach,
-                        AXES[a],
-                        AXES[a]
+                        reach, AXES[a], AXES[a]
                     ),
                 ));
             }

@@ -43,14 +43,7 @@ pub struct LatticeNumbers {
 }
 
 impl LatticeNumbers {
-    pub fn derive(
-        f: &SceneFile,
-        units: &Units,
-        p: &LatticeParams,
-        geo: &Geometry,
-        tau_phi: f64,
-        density_ratio: f64,
-    ) -> Self {
+    pub fn derive(f: &SceneFile, units: &Units, p: &LatticeParams, geo: &Geometry, tau_phi: f64, density_ratio: f64) -> Self {
         let dt = units.dt_s;
         // Round to the nearest step: a time given in seconds rarely divides dt exactly.
         let steps_of = |t: f64| (t / dt).round().max(1.0) as u64;

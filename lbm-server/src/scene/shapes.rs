@@ -58,8 +58,7 @@ fn nearest_image(x: f64, centre: f64, period: Option<f64>) -> f64 {
 /// Phase field at every grid node (0 in solid nodes).
 pub fn initial_phi(shapes: &[Shape], geo: &Geometry, width_lu: f64, flags: &[u32]) -> Vec<f64> {
     let dims = geo.grid_dims();
-    let period: [Option<f64>; 3] =
-        std::array::from_fn(|a| geo.periodic(a).then(|| geo.fluid_nodes[a] as f64 * geo.dx_m));
+    let period: [Option<f64>; 3] = std::array::from_fn(|a| geo.periodic(a).then(|| geo.fluid_nodes[a] as f64 * geo.dx_m));
     let mut phi = vec![0.0f64; dims.count()];
     for (n, value) in phi.iter_mut().enumerate() {
         if flags[n] != FLUID {

@@ -151,9 +151,7 @@ pub fn time_step(f: &SceneFile) -> Result<(f64, f64, f64), SceneError> {
     let nu_w = f.fluid.water.kinematic_viscosity_m2_s;
     let nu_a = f.fluid.air.kinematic_viscosity_m2_s;
     let (dt, tau_w) = match (f.numerics.tau_water, f.numerics.dt_s) {
-        (Some(_), Some(_)) => {
-            return Err(SceneError::Exclusive { first: "numerics.tau_water".into(), second: "numerics.dt_s".into() })
-        }
+        (Some(_), Some(_)) => return Err(SceneError::Exclusive { first: "numerics.tau_water".into(), second: "numerics.dt_s".into() }),
         (None, Some(dt)) => {
             if !(dt > 0.0 && dt.is_finite()) {
                 return Err(SceneError::range("numerics.dt_s", "value", dt, "(0, inf) s", ""));
@@ -212,28 +210,20 @@ pub fn surface_tension_lu(sigma_lu: f64) -> Result<(), SceneError> {
 pub fn output_and_guards(f: &SceneFile) -> Result<(), SceneError> {
     let o = &f.output;
     match (o.end_time_s, o.steps) {
-        (Some(_), Some(_)) => {
-            return Err(SceneError::Exclusive { first: "output.end_time_s".into(), second: "output.steps".into() })
-        }
+        (Some(_), Some(_)) => return Err(SceneError::Exclusive { first: "output.end_time_s".into(), second: "output.steps".into() }),
         (None, None) => {
             return Err(SceneError::Missing {
                 key: "output.steps".into(),
                 hint: "give output.steps (time steps, >= 1) or output.end_time_s (s, > 0)".into(),
             })
         }
-        (Some(t), None) if !(t > 0.0 && t.is_finite()) => {
-            return Err(SceneError::range("output.end_time_s", "value", t, "(0, inf) s", ""))
-        }
+        (Some(t), None) if !(t > 0.0 && t.is_finite()) => return Err(SceneError::range("output.end_time_s", "value", t, "(0, inf) s", "")),
         (None, Some(0)) => return Err(SceneError::range("output.steps", "value", 0, "[1, inf)", "")),
         _ => {}
     }
     match (o.every_s, o.every_steps) {
-        (Some(_), Some(_)) => {
-            return Err(SceneError::Exclusive { first: "output.every_s".into(), second: "output.every_steps".into() })
-        }
-        (Some(t), None) if !(t > 0.0 && t.is_finite()) => {
-            return Err(SceneError::range("output.every_s", "value", t, "(0, inf) s", ""))
-        }
+        (Some(_), Some(_)) => return Err(SceneError::Exclusive { first: "output.every_s".into(), second: "output.every_steps".into() }),
+        (Some(t), None) if !(t > 0.0 && t.is_finite()) => return Err(SceneError::range("output.every_s", "value", t, "(0, inf) s", "")),
         (None, Some(0)) => return Err(SceneError::range("output.every_steps", "value", 0, "[1, inf)", "")),
         _ => {}
     }
@@ -296,10 +286,7 @@ pub fn shapes(f: &SceneFile) -> Result<(), SceneError> {
                 if !(min_m < max_m) || *max_m <= 0.0 || *min_m >= size[a] {
                     return Err(SceneError::ShapeOutside {
                         key: format!("{key}.min_m"),
-                        detail: format!(
-                            "slab {min_m}..{max_m} m along {axis:?} must have min_m < max_m and overlap [0, {}] m",
-                            size[a]
-                        ),
+                        detail: format!("slab {min_m}..{max_m} m along {axis:?} must have min_m < max_m and overlap [0, {}] m", size[a]),
                     });
                 }
             }

@@ -15,15 +15,15 @@
 pub mod checkpoint;
 pub mod session;
 
+use crate::backend::Backend;
 use crate::output::grains::GrainsCsv;
 use crate::output::history::History;
 use crate::output::si::SiDiagnostics;
 use crate::output::vtk::write_vti;
 use crate::run::check_guards;
-use crate::backend::Backend;
 use protocol::handshake::ControlReply;
 use protocol::transport::{PeerState, Request, ServerLink};
-use protocol::wire::{GrainLoad, ReplyHeader, StepHeader, Status, FLAG_ANALYSIS, FLAG_CHECKPOINT, FLAG_DIAGNOSTICS, FLAG_FRAME};
+use protocol::wire::{GrainLoad, ReplyHeader, Status, StepHeader, FLAG_ANALYSIS, FLAG_CHECKPOINT, FLAG_DIAGNOSTICS, FLAG_FRAME};
 use protocol::ProtocolError;
 use session::{Refusal, Session};
 use std::path::PathBuf;
@@ -222,7 +222,8 @@ impl Outputs {
         if let Some(d) = dir {
             std::fs::create_dir_all(&d).map_err(|e| format!("cannot create the output folder {}: {e}", d.display()))?;
             let cannot = |p: &std::path::Path, e: std::io::Error| format!("cannot write {}: {e}", p.display());
-            let keep = |p: &std::path::Path| resumed_at.map_or(Ok(()), |step| crate::output::keep_rows_through(p, step)).map_err(|e| cannot(p, e));
+            let keep =
+                |p: &std::path::Path| resumed_at.map_or(Ok(()), |step| crate::output::keep_rows_through(p, step)).map_err(|e| cannot(p, e));
             let p = d.join("history.csv");
             keep(&p)?;
             o.history = Some(History::open(&p, resumed_at.is_some()).map_err(|e| cannot(&p, e))?);

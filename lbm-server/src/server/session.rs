@@ -21,16 +21,16 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use super::checkpoint::{self, Checkpoint};
+use crate::backend::{make_solver, Backend};
 use crate::output::grains::GrainTable;
 use crate::particles::Sphere;
 use crate::scene::schema::{Grain, SceneFile};
 use crate::scene::Scene;
-use crate::backend::{make_solver, Backend};
 use crate::solver::{Diagnostics, Solver};
 use crate::units::Quantity;
 use protocol::handshake::{Accepted, Hello, UNITS_SI};
+use protocol::wire::{Command, GrainLoad, GrainState, ReplyHeader, Status, StepHeader, KNOWN_FLAGS};
 use std::time::Instant;
-use protocol::wire::{Command, GrainLoad, GrainState, ReplyHeader, StepHeader, Status, KNOWN_FLAGS};
 
 /// Wall time between two looks at the client during a long interval (s).
 pub const CHUNK_S: f64 = 0.25;
@@ -216,11 +216,7 @@ impl Session {
             return Err(what(format!("its origin is {:?} m, the hello's {:?} m", ck.origin_m, hello.origin_m)));
         }
         if (hello.start_time_s - ck.time_s()).abs() > 0.5 * ck.dt_s {
-            return Err(what(format!(
-                "the fluid there is at t = {} s, the DEM resumes at {} s",
-                ck.time_s(),
-                hello.start_time_s
-            )));
+            return Err(what(format!("the fluid there is at t = {} s, the DEM resumes at {} s", ck.time_s(), hello.start_time_s)));
         }
         Ok(ck)
     }
@@ -477,8 +473,7 @@ impl Session {
             None => (None, 0),
         };
         // The request's diagnostics, when they are of this step (lbmdem asks for both at once).
-        let kinetic_energy =
-            if self.last.step == step { self.last.kinetic_energy } else { self.solver.diagnostics()?.kinetic_energy };
+        let kinetic_energy = if self.last.step == step { self.last.kinetic_energy } else { self.solver.diagnostics()?.kinetic_energy };
         // The next analysis needs only phi and the flags of this one (not 40 bytes a node).
         let fields = crate::solver::Fields { pressure: Vec::new(), velocity: Vec::new(), ..fields };
         self.analysis = Some(Analysis { step, state, area, motion, interval, kinetic_energy, fields });
@@ -649,11 +644,7 @@ contact_angle_deg = 30
         let ok = table([1e-5, 0.0, 0.0], [0.0, 0.0, 1e-10]);
         assert_eq!(implausible_load(&ok, &ids, p_ref), None);
         let bound = p_ref * 4.0 * std::f64::consts::PI * 2.5e-9;
-        for (f, t) in [
-            ([7.1e4, 2.2e5, -2.7e5], [0.0; 3]),
-            ([f64::NAN, 0.0, 0.0], [0.0; 3]),
-            ([0.0; 3], [0.0, 2.0 * bound * 5e-5, 0.0]),
-        ] {
+        for (f, t) in [([7.1e4, 2.2e5, -2.7e5], [0.0; 3]), ([f64::NAN, 0.0, 0.0], [0.0; 3]), ([0.0; 3], [0.0, 2.0 * bound * 5e-5, 0.0])] {
             let m = implausible_load(&table(f, t), &ids, p_ref).expect("an implausible load passed");
             assert!(m.contains("grain 29 (index 1)"), "{m}");
         }

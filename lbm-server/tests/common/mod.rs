@@ -10,10 +10,10 @@
 
 pub mod agreement;
 
+use lbm_server::backend::{make_solver, Backend};
 use lbm_server::grid::{profile, Dims, Flag, Setup, FLUID};
 use lbm_server::lattice::LatticeKind;
 use lbm_server::physics::params::{Collision, LatticeParams, ViscosityBlend};
-use lbm_server::backend::{make_solver, Backend};
 use lbm_server::solver::{Fields, Solver};
 use std::io::Write;
 use std::time::Instant;
@@ -149,10 +149,7 @@ pub fn water_sum(f: &Fields) -> f64 {
 
 /// Largest |u| over fluid nodes.
 pub fn max_speed(f: &Fields) -> f64 {
-    (0..f.dims.count())
-        .filter(|&k| is_fluid(f, k))
-        .map(|k| f.velocity[k].iter().map(|c| c * c).sum::<f64>().sqrt())
-        .fold(0.0, f64::max)
+    (0..f.dims.count()).filter(|&k| is_fluid(f, k)).map(|k| f.velocity[k].iter().map(|c| c * c).sum::<f64>().sqrt()).fold(0.0, f64::max)
 }
 
 /// Folder for CSV output when `LBM_VALIDATION_OUT` is set (created if missing).
