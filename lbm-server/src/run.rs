@@ -45,9 +45,6 @@ impl Default for RunOptions {
     }
 }
 
-/// The checkpoint file of a run, in its output folder.
-pub const CHECKPOINT_FILE: &str = "checkpoint.lbm";
-
 /// What a run continues from: the solver's state and what the run's books need.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct RunCheckpoint {
@@ -69,16 +66,10 @@ impl RunCheckpoint {
 
     /// Read `dir/checkpoint.lbm` and check that `scene` continues it.
     fn read(dir: &Path, scene: &Scene) -> Result<RunCheckpoint, RunError> {
-        let path = dir.join(CHECKPOINT_FILE);
+        let path = dir.join(crate::output::checkpoint::FILE);
         let ck: RunCheckpoint = crate::output::checkpoint::read(crate::output::checkpoint::RUN, &path).map_err(RunError::Checkpoint)?;
-        let differ = crate::scene::fingerprint::differences(&ck.scene, &Self::fingerprint(scene));
-        if !differ.is_empty() {
-            return Err(RunError::Checkpoint(format!(
-                "cannot resume from {}: the scene differs from the one it was written under: {} (a resume may change only \
-                 [output], [guards] and the initial [[water]])",
-                path.display(),
-                differ.join("; ")
-            )));
+        if let Some(m) = crate::scene::fingerprint::mismatch(&ck.scene, &Self::fingerprint(scene)) {
+            return Err(RunError::Checkpoint(format!("cannot resume from {}: {m}", path.display())));
         }
         if ck.solver.step > scene.steps() {
             return Err(RunError::Checkpoint(format!(
@@ -243,12 +234,9 @@ pub fn run_scene(scene: &Scene, out_dir: &Path, backend: Backend, options: &RunO
         source: e.into(),
     })?;
     let setup = match &resume {
-        // The staircase of the saved solver: its grains where they were last painted.
         Some(ck) => {
             let mut at = scene.clone();
-            for (g, c) in at.grains.iter_mut().zip(&ck.solver.painted) {
-                g.centre = *c;
-            }
+            at.place_grains_at(&ck.solver.painted);
             at.setup()
         }
         None => scene.setup(),
@@ -309,19 +297,14 @@ impl<'a> Runner<'a> {
         options: &RunOptions,
         resumed: Option<(u64, f64)>,
     ) -> Result<Self, RunError> {
-        let keep = |path: &Path| match resumed {
-            Some((step, _)) => crate::output::keep_rows_through(path, step).map_err(io_err(path)),
-            None => Ok(()),
-        };
         let path = out.join("history.csv");
-        keep(&path)?;
-        let history = History::open(&path, resumed.is_some()).map_err(io_err(&path))?;
+        let resumed_at = resumed.map(|(step, _)| step);
+        let history = History::open(&path, resumed_at).map_err(io_err(&path))?;
         let grains_csv = if scene.grains.is_empty() {
             None
         } else {
             let path = out.join("grains.csv");
-            keep(&path)?;
-            Some(GrainsCsv::open(&path, resumed.is_some()).map_err(io_err(&path))?)
+            Some(GrainsCsv::open(&path, resumed_at).map_err(io_err(&path))?)
         };
         let progress = if options.progress && std::io::stderr().is_terminal() {
             let bar = ProgressBar::new(scene.steps());
@@ -402,9 +385,8 @@ impl<'a> Runner<'a> {
             Err(e) => return Err(self.solver_failed("saving a checkpoint", step, e)),
         };
         let ck = RunCheckpoint { scene: RunCheckpoint::fingerprint(self.scene), initial_water: self.initial_water, solver };
-        let path = self.out.join(CHECKPOINT_FILE);
-        let bytes = crate::output::checkpoint::to_bytes(crate::output::checkpoint::RUN, &ck).map_err(RunError::Checkpoint)?;
-        crate::output::checkpoint::write(&path, &bytes).map_err(RunError::Checkpoint)?;
+        let path = self.out.join(crate::output::checkpoint::FILE);
+        crate::output::checkpoint::save(crate::output::checkpoint::RUN, &path, &ck).map_err(RunError::Checkpoint)?;
         tracing::info!("checkpoint at step {step}: {}", path.display());
         Ok(())
     }

@@ -73,12 +73,39 @@ fn hello(s: &str) -> Hello {
 }
 
 fn spawn(s: &str) -> Child {
+    spawn_with(s, &[])
+}
+
+/// `spawn` with extra environment variables.
+fn spawn_with(s: &str, env: &[(&str, &str)]) -> Child {
     Process::new(SERVER)
         .args(["serve", "--session", s, "--hello-timeout-s", "20"])
+        .envs(env.iter().copied())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn lbm-server serve")
+}
+
+/// This test binary re-run as the client of session `s` (`client_process`), returned once it
+/// is connected and waiting; `idle`: it asks for nothing (else for a long interval).
+fn spawn_client(s: &str, idle: bool) -> Child {
+    use std::io::BufRead;
+    let mut cmd = Process::new(std::env::current_exe().expect("exe"));
+    cmd.args(["--exact", "client_process", "--nocapture", "--ignored"]).env("LBMDEM_TEST_CLIENT", s);
+    if idle {
+        cmd.env("LBMDEM_TEST_CLIENT_IDLE", "1");
+    }
+    let mut client = cmd.stdout(Stdio::piped()).stderr(Stdio::null()).spawn().expect("spawn client");
+    let out = std::io::BufReader::new(client.stdout.take().expect("stdout"));
+    let t = Instant::now();
+    for line in out.lines() {
+        if line.expect("line").contains("client: waiting") {
+            return client;
+        }
+        assert!(t.elapsed() < Duration::from_secs(120), "client never connected");
+    }
+    panic!("the client ended before it connected");
 }
 
 /// Wait for the server to exit (at most `limit`), returning its status and stderr.
@@ -387,25 +414,7 @@ fn client_process() {
 fn a_killed_client_ends_the_server_within_5_s_without_leftovers() {
     let s = session("killclient");
     let server = spawn(&s);
-    let mut client = Process::new(std::env::current_exe().expect("exe"))
-        .args(["--exact", "client_process", "--nocapture", "--ignored"])
-        .env("LBMDEM_TEST_CLIENT", &s)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn client");
-    // Wait until the client is connected and waiting.
-    {
-        use std::io::BufRead;
-        let out = std::io::BufReader::new(client.stdout.take().expect("stdout"));
-        let t = Instant::now();
-        for line in out.lines() {
-            if line.expect("line").contains("client: waiting") {
-                break;
-            }
-            assert!(t.elapsed() < Duration::from_secs(120), "client never connected");
-        }
-    }
+    let mut client = spawn_client(&s, false);
     // The server is now busy with an interval of 4,000,000 LBM steps; it looks at the
     // client between chunks of steps, so a killed client ends it within seconds.
     std::thread::sleep(Duration::from_millis(500));
@@ -425,32 +434,8 @@ fn a_killed_client_ends_the_server_within_5_s_without_leftovers() {
 #[test]
 fn a_stopped_client_ends_the_server_and_an_idle_one_does_not() {
     let s = session("stopclient");
-    let mut server = Process::new(SERVER)
-        .args(["serve", "--session", &s, "--hello-timeout-s", "20"])
-        .env("LBMDEM_STALL_TIMEOUT_S", "1")
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn lbm-server serve");
-    let mut client = Process::new(std::env::current_exe().expect("exe"))
-        .args(["--exact", "client_process", "--nocapture", "--ignored"])
-        .env("LBMDEM_TEST_CLIENT", &s)
-        .env("LBMDEM_TEST_CLIENT_IDLE", "1")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn client");
-    {
-        use std::io::BufRead;
-        let out = std::io::BufReader::new(client.stdout.take().expect("stdout"));
-        let t = Instant::now();
-        for line in out.lines() {
-            if line.expect("line").contains("client: waiting") {
-                break;
-            }
-            assert!(t.elapsed() < Duration::from_secs(120), "client never connected");
-        }
-    }
+    let mut server = spawn_with(&s, &[("LBMDEM_STALL_TIMEOUT_S", "1")]);
+    let mut client = spawn_client(&s, true);
     // Idle for 2.5 stall timeouts: the server waits on.
     std::thread::sleep(Duration::from_millis(2500));
     assert!(server.try_wait().expect("try_wait").is_none(), "the server gave up on an idle client");
@@ -585,29 +570,23 @@ fn a_resumed_session_continues_bit_for_bit() {
     let (through, dt) = go("through", hello_at(&session("ck-a"), None), 1..=5, 2);
     assert!(std::path::Path::new(&ckpt).exists());
     // The checkpoint holds the fluid at the end of request 2: t = 74 dt.
-    let s = session("ck-c");
-    let server = spawn(&s);
-    let (_c, r) = connect(&s, &hello_at(&s, Some((10.0 * dt, 3))));
-    match r {
-        Err(ProtocolError::Refused(m)) => assert!(m.contains("cannot resume") && m.contains("resumes at"), "{m}"),
-        other => panic!("a resume at the wrong time was not refused: {other:?}"),
-    }
-    finish(server, Duration::from_secs(10));
-    let refusal = |h: Hello| -> String {
+    let refusal = |what: &str, h: Hello| -> String {
         let s = h.session.clone();
         let server = spawn(&s);
         let (_c, r) = connect(&s, &h);
         finish(server, Duration::from_secs(10));
         match r {
             Err(ProtocolError::Refused(m)) => m,
-            other => panic!("not refused: {other:?}"),
+            other => panic!("{what} was not refused: {other:?}"),
         }
     };
+    let m = refusal("a resume at the wrong time", hello_at(&session("ck-c"), Some((10.0 * dt, 3))));
+    assert!(m.contains("cannot resume") && m.contains("resumes at"), "{m}");
     // Under a scene with another surface tension: refused, naming the key.
     let mut other = hello_at(&session("ck-d"), Some((74.0 * dt, 3)));
     assert!(other.scene_toml.contains("surface_tension_n_m = 0.072"));
     other.scene_toml = other.scene_toml.replace("surface_tension_n_m = 0.072", "surface_tension_n_m = 0.05");
-    let m = refusal(other);
+    let m = refusal("a resume under another surface tension", other);
     assert!(m.contains("cannot resume") && m.contains("fluid.surface_tension_n_m = 0.072 in the checkpoint, 0.05 now"), "{m}");
     // One byte flipped in the middle of the file: refused, naming the corrupted bytes.
     let good = std::fs::read(&ckpt).expect("read the checkpoint");
@@ -615,7 +594,7 @@ fn a_resumed_session_continues_bit_for_bit() {
     let mid = bad.len() / 2;
     bad[mid] ^= 0x40;
     std::fs::write(&ckpt, &bad).expect("corrupt the checkpoint");
-    let m = refusal(hello_at(&session("ck-e"), Some((74.0 * dt, 3))));
+    let m = refusal("a corrupted checkpoint", hello_at(&session("ck-e"), Some((74.0 * dt, 3))));
     assert!(m.contains("corrupted: bytes") && m.contains("fail their checksum"), "{m}");
     std::fs::write(&ckpt, &good).expect("restore the checkpoint");
     let (resumed, _) = go("resumed", hello_at(&session("ck-b"), Some((74.0 * dt, 3))), 3..=5, 0);

@@ -19,6 +19,8 @@ use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
+/// The checkpoint's name in a run's or a session's output folder.
+pub const FILE: &str = "checkpoint.lbm";
 /// Bumped when the layout or the fields of a kind's value change meaning.
 pub const FORMAT: u32 = 2;
 /// A coupled session's checkpoint (server::checkpoint::Checkpoint).
@@ -102,6 +104,11 @@ pub fn write(path: &Path, bytes: &[u8]) -> Result<PathBuf, String> {
     std::fs::write(&tmp, bytes).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
     std::fs::rename(&tmp, path).map_err(|e| format!("cannot rename {} to {}: {e}", tmp.display(), path.display()))?;
     Ok(path.to_path_buf())
+}
+
+/// Write `value` as a checkpoint of kind `magic` to `path` (`to_bytes`, `write`).
+pub fn save<T: Serialize>(magic: [u8; 8], path: &Path, value: &T) -> Result<PathBuf, String> {
+    write(path, &to_bytes(magic, value)?)
 }
 
 /// Read and decode the checkpoint of kind `magic` at `path`.

@@ -120,12 +120,13 @@ pub struct GrainsCsv {
 impl GrainsCsv {
     /// Create (truncate) the file and write the header.
     pub fn create(path: &Path) -> io::Result<GrainsCsv> {
-        Self::open(path, false)
+        Self::open(path, None)
     }
 
-    /// `create`, or with `append` keep what the file holds and add to it (output::open_csv).
-    pub fn open(path: &Path, append: bool) -> io::Result<GrainsCsv> {
-        let file = io::BufWriter::new(super::open_csv(path, &COLUMNS, append)?);
+    /// `create`, or for a run resumed at step `resumed_at` keep the rows up to it and add to
+    /// them (output::open_csv).
+    pub fn open(path: &Path, resumed_at: Option<u64>) -> io::Result<GrainsCsv> {
+        let file = io::BufWriter::new(super::open_csv(path, &COLUMNS, resumed_at)?);
         Ok(GrainsCsv { file, path: path.to_path_buf(), rows: 0 })
     }
 

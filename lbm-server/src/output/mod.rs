@@ -10,11 +10,15 @@ pub mod vtk;
 
 pub use si::SiDiagnostics;
 
-/// A CSV file with `columns` as its header: created (truncated), or with `append` kept and
-/// added to when it already holds something (a resumed run, after `keep_rows_through`).
-pub fn open_csv(path: &std::path::Path, columns: &[&str], append: bool) -> std::io::Result<std::fs::File> {
+/// A CSV file with `columns` as its header: created (truncated), or, for a run resumed at
+/// step `resumed_at`, kept up to that step (`keep_rows_through`) and added to when it already
+/// holds something.
+pub fn open_csv(path: &std::path::Path, columns: &[&str], resumed_at: Option<u64>) -> std::io::Result<std::fs::File> {
     use std::io::Write;
-    let keep = append && std::fs::metadata(path).is_ok_and(|m| m.len() > 0);
+    if let Some(step) = resumed_at {
+        keep_rows_through(path, step)?;
+    }
+    let keep = resumed_at.is_some() && std::fs::metadata(path).is_ok_and(|m| m.len() > 0);
     let mut file = if keep { std::fs::OpenOptions::new().append(true).open(path)? } else { std::fs::File::create(path)? };
     if !keep {
         writeln!(file, "{}", columns.join(","))?;
@@ -25,7 +29,7 @@ pub fn open_csv(path: &std::path::Path, columns: &[&str], append: bool) -> std::
 /// Drop the rows of a CSV of this module whose step (the first column) is after `step`, and
 /// a last line cut short: a run resumed from its checkpoint at `step` writes those rows
 /// again, so they would otherwise appear twice. A missing file is left alone.
-pub fn keep_rows_through(path: &std::path::Path, step: u64) -> std::io::Result<()> {
+fn keep_rows_through(path: &std::path::Path, step: u64) -> std::io::Result<()> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),

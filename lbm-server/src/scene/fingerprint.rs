@@ -58,6 +58,18 @@ pub fn differences(was: &BTreeMap<String, String>, now: &BTreeMap<String, String
         .collect()
 }
 
+/// Why a state written under the fingerprint `was` cannot continue under `now`, if it cannot.
+pub fn mismatch(was: &BTreeMap<String, String>, now: &BTreeMap<String, String>) -> Option<String> {
+    let d = differences(was, now);
+    (!d.is_empty()).then(|| {
+        format!(
+            "the scene differs from the one it was written under, in what shapes the fluid: {} (a resume may change only \
+             [output], [guards] and the initial [[water]])",
+            d.join("; ")
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

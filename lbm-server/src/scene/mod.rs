@@ -148,6 +148,14 @@ impl Scene {
         self.numbers.steps
     }
 
+    /// Put the grains where a saved solver state painted them (`SolverState::painted`): a
+    /// resumed solver must be built on the staircase its state was written with.
+    pub fn place_grains_at(&mut self, centres: &[[f64; 3]]) {
+        for (g, c) in self.grains.iter_mut().zip(centres) {
+            g.centre = *c;
+        }
+    }
+
     /// Build the solid map (walls, then grains) and the initial fields (O(nodes)); the
     /// phase field is 0 inside grains and walls.
     pub fn setup(&self) -> Setup {

@@ -9,8 +9,6 @@ use crate::solver::SolverState;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-pub const FILE: &str = "checkpoint.lbm";
-
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Checkpoint {
     pub dims: [usize; 3],
@@ -37,7 +35,7 @@ impl Checkpoint {
 
 /// Write `ck` to `dir/checkpoint.lbm` (via a temporary file and a rename).
 pub fn write(dir: &Path, ck: &Checkpoint) -> Result<std::path::PathBuf, String> {
-    file::write(&dir.join(FILE), &file::to_bytes(file::SESSION, ck)?)
+    file::save(file::SESSION, &dir.join(file::FILE), ck)
 }
 
 /// Read a checkpoint file.

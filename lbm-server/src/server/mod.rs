@@ -222,15 +222,11 @@ impl Outputs {
         if let Some(d) = dir {
             std::fs::create_dir_all(&d).map_err(|e| format!("cannot create the output folder {}: {e}", d.display()))?;
             let cannot = |p: &std::path::Path, e: std::io::Error| format!("cannot write {}: {e}", p.display());
-            let keep =
-                |p: &std::path::Path| resumed_at.map_or(Ok(()), |step| crate::output::keep_rows_through(p, step)).map_err(|e| cannot(p, e));
             let p = d.join("history.csv");
-            keep(&p)?;
-            o.history = Some(History::open(&p, resumed_at.is_some()).map_err(|e| cannot(&p, e))?);
+            o.history = Some(History::open(&p, resumed_at).map_err(|e| cannot(&p, e))?);
             if with_grains {
                 let p = d.join("grains.csv");
-                keep(&p)?;
-                o.grains = Some(GrainsCsv::open(&p, resumed_at.is_some()).map_err(|e| cannot(&p, e))?);
+                o.grains = Some(GrainsCsv::open(&p, resumed_at).map_err(|e| cannot(&p, e))?);
             }
         }
         Ok(o)

@@ -144,10 +144,7 @@ impl Session {
             None => None,
         };
         if let Some(ck) = &resume {
-            // The staircase of the saved solver: its grains where they were last painted.
-            for (g, c) in scene.grains.iter_mut().zip(&ck.solver.painted) {
-                g.centre = *c;
-            }
+            scene.place_grains_at(&ck.solver.painted);
         }
         let setup = scene.setup();
         let solver = make_solver(&setup, backend).map_err(|e| format!("building the solver: {e:#}"))?;
@@ -173,12 +170,7 @@ impl Session {
             s.solver.load_state(ck.solver).map_err(|e| format!("resuming from {}: {e:#}", hello.resume_from.as_deref().unwrap_or("")))?;
             s.last = s.solver.diagnostics().map_err(|e| format!("diagnostics: {e:#}"))?;
         } else {
-            // Start the grains with the DEM's velocities (validation used them at rest).
-            let mut start = s.scene.grains.clone();
-            for (g, spec) in start.iter_mut().zip(&hello.grains) {
-                g.velocity = s.scene.units.to_lattice3(Quantity::Velocity, spec.velocity_m_s);
-                g.omega = s.scene.units.to_lattice3(Quantity::AngularVelocity, spec.angular_velocity_rad_s);
-            }
+            let start = s.dem_start(hello);
             if !start.is_empty() {
                 s.solver.set_grains(&start).map_err(|e| format!("placing the grains: {e:#}"))?;
             }
@@ -186,6 +178,16 @@ impl Session {
             s.initial_water = s.last.conserved_water();
         }
         Ok(s)
+    }
+
+    /// The grains of the scene with the hello's velocities (validation placed them at rest).
+    fn dem_start(&self, hello: &Hello) -> Vec<Sphere> {
+        let mut start = self.scene.grains.clone();
+        for (g, spec) in start.iter_mut().zip(&hello.grains) {
+            g.velocity = self.scene.units.to_lattice3(Quantity::Velocity, spec.velocity_m_s);
+            g.omega = self.scene.units.to_lattice3(Quantity::AngularVelocity, spec.angular_velocity_rad_s);
+        }
+        start
     }
 
     /// Read a checkpoint and check that this hello can continue it: same grid, units, frame
@@ -201,13 +203,8 @@ impl Session {
         if (ck.dx_m / u.dx_m - 1.0).abs() > 1e-12 || (ck.dt_s / u.dt_s - 1.0).abs() > 1e-12 {
             return Err(what(format!("its dx, dt = {}, {} s, the scene's {}, {} s", ck.dx_m, ck.dt_s, u.dx_m, u.dt_s)));
         }
-        let differ = crate::scene::fingerprint::differences(&ck.scene, &crate::scene::fingerprint::of(&scene.file));
-        if !differ.is_empty() {
-            return Err(what(format!(
-                "the scene differs from the one it was written under, in what shapes the fluid: {} (a resume may change only \
-                 [output], [guards] and the initial [[water]])",
-                differ.join("; ")
-            )));
+        if let Some(m) = crate::scene::fingerprint::mismatch(&ck.scene, &crate::scene::fingerprint::of(&scene.file)) {
+            return Err(what(m));
         }
         if ck.ids != ids {
             return Err(what("its grains are not the hello's (ids or order differ)".into()));
@@ -610,10 +607,7 @@ contact_angle_deg = 30
         let hello = Hello::new("chunks", "test", scene.into(), vec![grain(1, 55e-6, 0.02), grain(2, 145e-6, -0.02)]);
         let run = |policy: u64| {
             let mut s = Session::open(&hello, Backend::Cpu, 1).expect("session");
-            let mut start = s.scene.grains.clone();
-            for (g, spec) in start.iter_mut().zip(&hello.grains) {
-                g.velocity = s.scene.units.to_lattice3(Quantity::Velocity, spec.velocity_m_s);
-            }
+            let start = s.dem_start(&hello);
             let target = s.solver.step_count() + 150;
             s.advance_in_chunks(&start, target, &mut || Ok(()), &mut |_, _| policy).expect("advance");
             let loads: Vec<([f64; 3], [f64; 3])> = s.solver.grain_loads().expect("loads").iter().map(|l| (l.force, l.torque)).collect();
