@@ -32,8 +32,8 @@ import timeit
 HERE = os.path.dirname(os.path.abspath(sys.argv[0]))
 sys.path.insert(0, os.path.join(HERE, "..", "tests", "yade"))
 import common  # noqa: E402  (fluid scene text and the DEM scene of the e2e scripts)
-from yade import O  # noqa: E402
 from lbmdem.yade import couple, gather as lbmdem_gather  # noqa: E402
+from yade import O  # noqa: E402
 
 DX = 10e-6
 R_LU = 2.0
@@ -98,7 +98,7 @@ def bench(n, exchanges):
     O.dt = c.bridge.dt / (4.0 * (WARMUP + exchanges))
     rows = []
     tm = c.timing
-    for k in range(WARMUP + exchanges):
+    for _ in range(WARMUP + exchanges):
         before = dict(tm)
         O.run(1, True)
         info = c.last
@@ -124,7 +124,7 @@ def bench(n, exchanges):
     variants = []
     for name, f in VARIANTS:
         assert f(c.bodies) == ref, name
-        variants.append({"variant": name, "ms": 1e3 * time_call(lambda: f(c.bodies))})
+        variants.append({"variant": name, "ms": 1e3 * time_call(lambda f=f: f(c.bodies))})
     c.close()
     return {
         "grains": n, "box_nodes": side, "spacing_lu": a, "radius_lu": R_LU, "grain_ids": len(ids),

@@ -15,11 +15,19 @@ import csv
 import os
 import sys
 
-from yade import O, utils
-from yade.wrapper import (Bo1_Sphere_Aabb, FrictMat, ForceResetter, InsertionSortCollider, InteractionLoop,
-                          Ig2_Sphere_Sphere_ScGeom, Ip2_FrictMat_FrictMat_FrictPhys,
-                          Law2_ScGeom_FrictPhys_CundallStrack, NewtonIntegrator)
 from lbmdem.yade import couple
+from yade import O, utils
+from yade.wrapper import (
+    Bo1_Sphere_Aabb,
+    ForceResetter,
+    FrictMat,
+    Ig2_Sphere_Sphere_ScGeom,
+    InsertionSortCollider,
+    InteractionLoop,
+    Ip2_FrictMat_FrictMat_FrictPhys,
+    Law2_ScGeom_FrictPhys_CundallStrack,
+    NewtonIntegrator,
+)
 
 p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 p.add_argument("--out", default="out/capillary_pair")
@@ -28,7 +36,7 @@ p.add_argument("--substeps", type=int, default=1, help="DEM iterations per excha
 args = p.parse_args(sys.argv[1:])
 
 R, GAP = 60e-6, 40e-6
-SCENE = f"""
+SCENE = """
 # 48 x 40 x 24 periodic nodes of 10 um; viscosity scaled as in scenes/bridge.toml.
 [domain]
 size_m = [480e-6, 400e-6, 240e-6]
@@ -71,7 +79,7 @@ print(f"coupled: {coupling.bridge}", flush=True)
 with open(os.path.join(args.out, "pair.csv"), "w", newline="") as f:
     w = csv.writer(f)
     w.writerow(["time_s", "gap_m", "speed_m_s", "fx0_n"])
-    for k in range(0, args.iterations, 10):
+    for _ in range(0, args.iterations, 10):
         O.run(10, True)
         a, b = (O.bodies[i].state for i in ids)
         gap = (b.pos - a.pos).norm() - 2 * R

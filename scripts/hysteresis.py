@@ -31,7 +31,6 @@ last analysis), within [0.1, 1] lu.
 """
 
 import argparse
-import csv
 import json
 import math
 import os
@@ -97,7 +96,8 @@ def options(argv):
     g.add_argument("--max-points", type=int, default=30, help="most path steps in all")
     g = p.add_argument_group("relaxation after each shift")
     g.add_argument("--exchange-steps", type=int, default=2,
-                   help="LBM steps per DEM-LBM exchange (the loads are held in between: 10 let grains in narrow wet gaps oscillate to blow-up)")
+                   help="LBM steps per DEM-LBM exchange (the loads are held in between: "
+                        "10 let grains in narrow wet gaps oscillate to blow-up)")
     g.add_argument("--relax-every", type=int, default=250, help="LBM steps between two convergence checks")
     g.add_argument("--relax-max", type=int, default=2500, help="most LBM steps of one relaxation")
     g.add_argument("--start-relax-max", type=int, default=4000,
@@ -195,8 +195,8 @@ def main(argv):
     log(f"path Sr -> {a.sr_min} -> {a.sr_max}, up to {a.max_points} steps of at most {a.relax_max} LBM steps: "
         f"~{nodes * a.relax_max * a.max_points / 5e6 / 3600:.1f} h at 5 MLUPS (lavapipe), "
         f"~{nodes * a.relax_max * a.max_points / 3e9 / 60:.1f} min at 3 GLUPS (a data-centre GPU), at most")
-    from yade import O
     import hysteresis_run as hr
+    from yade import O
     t0 = time.time()
     if a.resume:
         s, state = hr.resume_sample(O, a, log)

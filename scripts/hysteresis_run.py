@@ -52,6 +52,7 @@ def settle(O, triax, goal, log, what, max_iter=400000, chunk=1000):
 def resume_sample(O, a, log):
     """The sample and path state saved by ``Run.checkpoint`` in ``a.out``."""
     import json
+
     from yade.wrapper import TriaxialStressController
     with open(os.path.join(a.out, "checkpoint.json")) as f:
         state = json.load(f)
@@ -68,10 +69,20 @@ def prepare(O, a, log):
     """A cloud of ``a.grains`` spheres, diameters uniform in [d_min, d_max], compressed by six
     walls to ``a.confinement``: frictionless first (a dense packing), then with the friction."""
     from yade import pack, utils
-    from yade.wrapper import (Bo1_Box_Aabb, Bo1_Sphere_Aabb, ForceResetter, FrictMat, Ig2_Box_Sphere_ScGeom,
-                              Ig2_Sphere_Sphere_ScGeom, InsertionSortCollider, InteractionLoop,
-                              Ip2_FrictMat_FrictMat_FrictPhys, Law2_ScGeom_FrictPhys_CundallStrack, NewtonIntegrator,
-                              TriaxialStressController)
+    from yade.wrapper import (
+        Bo1_Box_Aabb,
+        Bo1_Sphere_Aabb,
+        ForceResetter,
+        FrictMat,
+        Ig2_Box_Sphere_ScGeom,
+        Ig2_Sphere_Sphere_ScGeom,
+        InsertionSortCollider,
+        InteractionLoop,
+        Ip2_FrictMat_FrictMat_FrictPhys,
+        Law2_ScGeom_FrictPhys_CundallStrack,
+        NewtonIntegrator,
+        TriaxialStressController,
+    )
     O.reset()
     rm = 0.25 * (a.d_min + a.d_max)
     fuzz = (a.d_max - a.d_min) / (a.d_max + a.d_min)
@@ -228,14 +239,14 @@ class Run:
         self.csv_path = os.path.join(a.out, "hysteresis.csv")
         if state is not None and os.path.exists(self.csv_path):
             set_aside(self.csv_path)  # its rows past the checkpoint are the interrupted run's
-        self.csv_file = open(self.csv_path, "w", newline="")
+        self.csv_file = open(self.csv_path, "w", newline="")  # noqa: SIM115 (open for the whole run, closed in close())
         self.csv = csv.writer(self.csv_file)
         self.csv.writerow(COLUMNS)
         self.csv.writerows(self.rows)
         self.csv_file.flush()
         frames = os.path.join(a.out, "frames.csv")
         new = state is None or not os.path.exists(frames)
-        self.frames_file = open(frames, "w" if new else "a", newline="")
+        self.frames_file = open(frames, "w" if new else "a", newline="")  # noqa: SIM115 (open for the whole run, closed in close())
         self.frames = csv.writer(self.frames_file)
         if new:
             self.frames.writerow(["phase", "saturation", "lbm_step", "file"])
@@ -249,7 +260,7 @@ class Run:
             kept = [r for r in old if int(r[2]) <= self.resumed_at]
             if len(kept) < len(old):
                 set_aside(trace)
-        self.trace_file = open(trace, "w", newline="")
+        self.trace_file = open(trace, "w", newline="")  # noqa: SIM115 (open for the whole run, closed in close())
         self.trace = csv.writer(self.trace_file)
         self.trace.writerow(TRACE_COLUMNS)
         self.trace.writerows(kept)

@@ -11,6 +11,7 @@ import collections
 import os
 import re
 import sys
+from pathlib import Path
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "lbm-server", "src")
 
@@ -38,7 +39,7 @@ def graph(mods):
     for mod, path in mods.items():
         if mod in ("lib", "main"):
             continue
-        text = open(path).read().split("#[cfg(test)]")[0]
+        text = Path(path).read_text().split("#[cfg(test)]")[0]
         parent = "::".join(mod.split("::")[:-1])
         found = [resolve(m) for m in re.findall(r"crate::([A-Za-z_:]+)", text)]
         found += [resolve((parent + "::" if parent else "") + m) for m in re.findall(r"\bsuper::([A-Za-z_:]+)", text)]

@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt
 
 root = Path(__file__).resolve().parent.parent
 src = Path(sys.argv[1]) if len(sys.argv) > 1 else root / "docs" / "bridge_resolution.csv"
-rows = list(csv.DictReader(open(src)))
+rows = list(csv.DictReader(src.open()))
 r = [float(x["radius_lu"]) for x in rows]
 err = [100 * abs(float(x["error"])) for x in rows]
 kort = [100 * abs(float(x["korteweg"]) / float(x["exact"]) - 1) for x in rows]

@@ -12,14 +12,14 @@ import sys
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 
 def read(path):
     with open(path) as f:
         rows = list(csv.reader(f))
     head = rows[0]
-    return [dict(zip(head, map(float, r))) for r in rows[1:]]
+    return [dict(zip(head, map(float, r), strict=True)) for r in rows[1:]]
 
 
 def main():
@@ -46,7 +46,7 @@ def main():
     fig, ax = plt.subplots(figsize=(5, 4))
     drew = False
     for name in ["drop", "bubble"]:
-        p = os.path.join(src, "laplace_%s.csv" % name)
+        p = os.path.join(src, f"laplace_{name}.csv")
         if os.path.exists(p):
             rows = read(p)
             ax.plot([1 / r["r_half"] for r in rows], [abs(r["dp"]) for r in rows], "o", label=name + " (LBM)")

@@ -18,3 +18,7 @@ if [ ${#need[@]} -gt 0 ]; then
     $SUDO apt-get install -y -qq "${need[@]}"
 fi
 command -v cargo >/dev/null || { echo "setup: cargo not found; install Rust (https://rustup.rs) first" >&2; exit 1; }
+# scripts/test.sh checks formatting and lints; rustup installs both components if missing.
+if command -v rustup >/dev/null && ! { cargo fmt --version && cargo clippy --version; } >/dev/null 2>&1; then
+    rustup component add rustfmt clippy || echo "setup: could not add rustfmt/clippy; test.sh will skip those checks" >&2
+fi

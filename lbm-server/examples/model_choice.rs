@@ -7,6 +7,7 @@
 //! - stability: the same drop with water at tau_l in {0.6, 0.55, 0.52, 0.51, 0.505} and air
 //!   15x more viscous (kinematic, as real air), i.e. tau_g = 1/2 + 15 (tau_l - 1/2): the
 //!   smallest tau_l that stays finite and below Mach 0.3 for 1000 steps.
+//!
 //! Cost per step is the MLUPS of the same runs.
 //!
 //! Run: `cargo run --release --example model_choice` (GPU or lavapipe).

@@ -183,8 +183,7 @@ fn grid_beyond_the_machine_is_refused_before_allocation() {
     let scene = Scene::from_toml_str(&text).expect("valid scene, only too large");
     let out = tempfile::tempdir().expect("tempdir");
     let err = lbm_server::run::run_scene(&scene, out.path(), lbm_server::backend::Backend::from_env(), &Default::default())
-        .err()
-        .expect("must refuse");
+        .expect_err("must refuse");
     let msg = format!("{:#}", anyhow::Error::from(err));
     assert_names(&msg, &["checking memory", "nodes", "GiB of host memory", "larger dx"]);
 }

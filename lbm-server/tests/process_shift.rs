@@ -23,7 +23,7 @@ use lbm_server::solver::Solver;
 use std::f64::consts::PI;
 
 fn equimolar_radius(s: &mut dyn Solver) -> f64 {
-    let v = s.diagnostics().unwrap().water_volume;
+    let v = s.diagnostics().expect("diagnostics").water_volume;
     (3.0 * v / (4.0 * PI)).cbrt()
 }
 
@@ -33,23 +33,23 @@ fn one_shift_moves_a_drop_surface_by_dxi() {
     let p = params(1000.0);
     let setup = sphere_setup(Dims::new(n, n, n), p.clone(), [n as f64 / 2.0; 3], r, true);
     let mut s = solver(&setup);
-    s.advance(200).unwrap();
+    s.advance(200).expect("advance");
     let mut rows = Vec::new();
     for dxi in [-1.0, 1.0, 0.5] {
         // One sub-shift: the water added is the interface area times the shift.
         let re = equimolar_radius(s.as_mut());
-        let area = interface_area(&s.fields().unwrap(), p.width);
+        let area = interface_area(&s.fields().expect("fields"), p.width);
         let d = SUB_SHIFT_LU.copysign(dxi);
-        let added = s.shift_interface(d).unwrap();
+        let added = s.shift_interface(d).expect("shift_interface");
         let sphere = 4.0 * PI * re * re * d;
         println!("sub-shift {d:+}: R_e {re:.3}, added {added:.3} lu^3, area*dxi {:.3}, 4 pi R^2 dxi {sphere:.3}", area * d);
         assert!((added / (area * d) - 1.0).abs() < 1e-3, "the shift added {added}, area * dxi is {}", area * d);
         assert!((added / sphere - 1.0).abs() < 0.05, "the shift added {added}, 4 pi R^2 dxi is {sphere}");
         // The rest of dxi in sub-shifts, then relaxation: the surface has moved by dxi.
-        shift(s.as_mut(), dxi - d).unwrap();
-        let booked = s.diagnostics().unwrap().conserved_water();
-        s.advance(300).unwrap();
-        let dg = s.diagnostics().unwrap();
+        shift(s.as_mut(), dxi - d).expect("shift");
+        let booked = s.diagnostics().expect("diagnostics").conserved_water();
+        s.advance(300).expect("advance");
+        let dg = s.diagnostics().expect("diagnostics");
         let drift = dg.conserved_water() / booked - 1.0;
         let moved = equimolar_radius(s.as_mut()) - re;
         println!("  shift {dxi:+}, 300 steps: R_e moved {moved:+.4} lu, max |u| {:.1e}, drift {drift:.2e}", dg.max_speed);
@@ -64,10 +64,10 @@ fn one_shift_moves_a_drop_surface_by_dxi() {
         &rows,
     );
     // A single shift beyond W/4 is refused and leaves the water alone.
-    let before = s.diagnostics().unwrap().water_volume;
-    let e = s.shift_interface(-1.5).unwrap_err().to_string();
+    let before = s.diagnostics().expect("diagnostics").water_volume;
+    let e = s.shift_interface(-1.5).expect_err("a shift beyond the limit must be refused").to_string();
     assert!(e.contains("W/4"), "{e}");
-    assert_eq!(s.diagnostics().unwrap().water_volume, before);
+    assert_eq!(s.diagnostics().expect("diagnostics").water_volume, before);
 }
 
 #[test]
@@ -80,10 +80,10 @@ fn shift_agrees_on_every_engine() {
     paint(&mut setup, &[Sphere::new([3.0, 8.0, 8.0], 2.5, 0)]);
     let run = |b: Backend| {
         let mut s = make_solver(&setup, b).unwrap_or_else(|e| panic!("{b:?}: {e:#}"));
-        s.advance(5).unwrap();
-        s.shift_interface(-0.25).unwrap();
-        s.advance(20).unwrap();
-        s.fields().unwrap()
+        s.advance(5).expect("advance");
+        s.shift_interface(-0.25).expect("shift_interface");
+        s.advance(20).expect("advance");
+        s.fields().expect("fields")
     };
     let reference = run(Backend::Reference);
     for b in [Backend::Gpu, Backend::Cpu] {
@@ -125,16 +125,16 @@ fn saturation_follows_the_shifts_and_relaxation_keeps_the_water() {
     let width = setup.params.width;
     let mut s = solver(&setup);
     let crit = Criterion { max_steps: 1500, ..Default::default() };
-    let r0 = relax(s.as_mut(), &crit, width).unwrap();
-    let sr = |s: &mut dyn Solver| water_state(&s.fields().unwrap(), [true; 3]).saturation;
+    let r0 = relax(s.as_mut(), &crit, width).expect("relax");
+    let sr = |s: &mut dyn Solver| water_state(&s.fields().expect("fields"), [true; 3]).saturation;
     let mut last = sr(s.as_mut());
     println!("start: Sr {last:.4} after {} steps (converged {})", r0.steps, r0.converged);
     let mut rows = Vec::new();
     for (k, dxi) in [-1.0, -1.0, -1.0, 1.0, 1.0, 1.0].into_iter().enumerate() {
-        shift(s.as_mut(), dxi).unwrap();
-        let booked = s.diagnostics().unwrap().conserved_water();
-        let r = relax(s.as_mut(), &crit, width).unwrap();
-        let drift = s.diagnostics().unwrap().conserved_water() / booked - 1.0;
+        shift(s.as_mut(), dxi).expect("shift");
+        let booked = s.diagnostics().expect("diagnostics").conserved_water();
+        let r = relax(s.as_mut(), &crit, width).expect("relax");
+        let drift = s.diagnostics().expect("diagnostics").conserved_water() / booked - 1.0;
         let now = sr(s.as_mut());
         println!(
             "shift {k} dxi {dxi:+}: Sr {last:.4} -> {now:.4}; relaxed {} steps (converged {}, interface {:.1e} lu/step, \

@@ -103,8 +103,13 @@ fn spawn_client(s: &str, idle: bool) -> Child {
         if line.expect("line").contains("client: waiting") {
             return client;
         }
-        assert!(t.elapsed() < Duration::from_secs(120), "client never connected");
+        if t.elapsed() > Duration::from_secs(120) {
+            let _ = client.kill();
+            let _ = client.wait();
+            panic!("client never connected");
+        }
     }
+    let _ = client.wait();
     panic!("the client ended before it connected");
 }
 
@@ -266,7 +271,8 @@ fn a_grain_outside_the_box_is_refused() {
 
 #[test]
 fn bad_handshakes_are_refused_with_the_reason() {
-    let cases: Vec<(&str, Box<dyn Fn(&mut Hello)>, &str)> = vec![
+    type Spoil = Box<dyn Fn(&mut Hello)>;
+    let cases: Vec<(&str, Spoil, &str)> = vec![
         ("ver", Box::new(|h: &mut Hello| h.protocol_version += 1), "protocol version mismatch"),
         (
             "layout",

@@ -72,6 +72,18 @@ fn output_within(mut child: Child, limit: Duration) -> std::process::Output {
     child.wait_with_output().expect("output")
 }
 
+fn num(r: &serde_json::Value, key: &str) -> f64 {
+    r[key].as_f64().unwrap_or_else(|| panic!("result.json: {key} is not a number: {}", r[key]))
+}
+
+fn flag(r: &serde_json::Value, key: &str) -> bool {
+    r[key].as_bool().unwrap_or_else(|| panic!("result.json: {key} is not a bool: {}", r[key]))
+}
+
+fn count(r: &serde_json::Value, key: &str) -> u64 {
+    r[key].as_u64().unwrap_or_else(|| panic!("result.json: {key} is not a count: {}", r[key]))
+}
+
 fn vec3(v: &serde_json::Value) -> [f64; 3] {
     std::array::from_fn(|a| v[a].as_f64().expect("number"))
 }
@@ -80,10 +92,10 @@ fn vec3(v: &serde_json::Value) -> [f64; 3] {
 fn yade_fixed_bridge_gets_the_standalone_force() {
     let r = run_json("fixed_bridge.py", &[]);
     let steps = r["lbm_steps"].as_u64().expect("steps");
-    assert!((r["fluid_time"].as_f64().unwrap() - r["dem_time"].as_f64().unwrap()).abs() <= 0.5 * r["dt_lbm"].as_f64().unwrap());
+    assert!((num(&r, "fluid_time") - num(&r, "dem_time")).abs() <= 0.5 * num(&r, "dt_lbm"));
     // The same scene standalone, the grains as [[grains]].
     let centres: Vec<[f64; 3]> = r["centres"].as_array().expect("centres").iter().map(vec3).collect();
-    let want = common::standalone_loads(r["scene"].as_str().expect("scene"), &centres, r["radius"].as_f64().unwrap(), steps);
+    let want = common::standalone_loads(r["scene"].as_str().expect("scene"), &centres, num(&r, "radius"), steps);
     for i in 0..2 {
         let got = vec3(&r["received"][i]);
         let applied = vec3(&r["applied"][i]);
@@ -105,16 +117,16 @@ fn yade_fixed_bridge_gets_the_standalone_force() {
 #[test]
 fn yade_free_spheres_are_pulled_into_contact_and_rest_and_a_dry_one_feels_nothing() {
     let r = run_json("free_bridge.py", &[]);
-    let gap0 = r["initial_gap"].as_f64().unwrap();
-    let gap = r["final_gap"].as_f64().unwrap();
-    let radius = r["radius"].as_f64().unwrap();
-    assert!(r["in_contact"].as_bool().unwrap(), "the pair is not in contact: gap {gap:e} m");
+    let gap0 = num(&r, "initial_gap");
+    let gap = num(&r, "final_gap");
+    let radius = num(&r, "radius");
+    assert!(flag(&r, "in_contact"), "the pair is not in contact: gap {gap:e} m");
     // Touching: the overlap is the elastic one of the capillary load (< 0.5 % of R here).
     assert!(gap <= 0.0 && gap > -5e-3 * radius, "final gap {gap:e} m (start {gap0:e} m)");
     // At rest: below 2 % of the peak approach speed.
-    let peak = r["peak_speed"].as_f64().unwrap();
-    for (i, v) in r["final_speeds"].as_array().unwrap()[..2].iter().enumerate() {
-        assert!(v.as_f64().unwrap() < 0.02 * peak, "sphere {i} still moves at {v} m/s (peak {peak} m/s)");
+    let peak = num(&r, "peak_speed");
+    for (i, v) in r["final_speeds"].as_array().expect("final_speeds")[..2].iter().enumerate() {
+        assert!(v.as_f64().expect("speed") < 0.02 * peak, "sphere {i} still moves at {v} m/s (peak {peak} m/s)");
     }
     // The bridge still holds them: equal and opposite pull along x.
     let f0 = vec3(&r["forces"][0]);
@@ -124,9 +136,9 @@ fn yade_free_spheres_are_pulled_into_contact_and_rest_and_a_dry_one_feels_nothin
     // pressure field the moving pair drives through this weakly compressible fluid (sound
     // speed 23 m/s here) and the interface tails of docs/validation.md section 6: measured
     // 1.5e-7 to 3.5e-7 N against a bridge force of 1.06e-5 N. Bound: 5 % of the bridge.
-    let dry = r["dry_force_max"].as_f64().unwrap();
-    let bridge = r["bridge_force_max"].as_f64().unwrap();
-    assert!(r["dry_wetted_max"].as_f64().unwrap() < 0.01, "dry sphere wetted: {}", r["dry_wetted_max"]);
+    let dry = num(&r, "dry_force_max");
+    let bridge = num(&r, "bridge_force_max");
+    assert!(num(&r, "dry_wetted_max") < 0.01, "dry sphere wetted: {}", r["dry_wetted_max"]);
     assert!(dry < 0.05 * bridge, "dry sphere felt {dry:e} N, the bridge {bridge:e} N");
 }
 
@@ -137,7 +149,10 @@ fn spawn_forever(out: &std::path::Path) -> (Child, String, u32) {
     let mut lines = std::io::BufReader::new(stdout).lines();
     let t = Instant::now();
     loop {
-        let line = lines.next().expect("yade ended before coupling").expect("line");
+        let Some(Ok(line)) = lines.next() else {
+            let _ = child.wait();
+            panic!("yade ended before coupling");
+        };
         if let Some(rest) = line.strip_prefix("session ") {
             let mut it = rest.split_whitespace();
             let session = it.next().expect("session").to_string();
@@ -146,13 +161,17 @@ fn spawn_forever(out: &std::path::Path) -> (Child, String, u32) {
             std::thread::spawn(move || for _ in lines {});
             return (child, session, pid);
         }
-        assert!(t.elapsed() < Duration::from_secs(120), "no coupling after 2 min");
+        if t.elapsed() > Duration::from_secs(120) {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("no coupling after 2 min");
+        }
     }
 }
 
 fn alive(pid: u32) -> bool {
     std::path::Path::new(&format!("/proc/{pid}")).exists()
-        && std::fs::read_to_string(format!("/proc/{pid}/stat")).map_or(false, |s| !s.contains(") Z "))
+        && std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| !s.contains(") Z "))
 }
 
 #[test]
@@ -172,7 +191,7 @@ fn yade_raises_a_clear_error_within_5_s_when_the_server_is_killed() {
     }
     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).expect("result")).expect("json");
     let m = r["message"].as_str().unwrap_or_default();
-    assert!(r["raised"].as_bool().unwrap(), "O.run did not raise");
+    assert!(flag(&r, "raised"), "O.run did not raise");
     assert!(m.contains("lbm-server") && m.contains("exited"), "{m}");
     // YADE's own exit adds its shutdown; the error itself came well within 5 s.
     assert!(t.elapsed() < Duration::from_secs(8), "YADE ended {:?} after the kill", t.elapsed());
@@ -244,9 +263,9 @@ fn ctrl_c_during_a_wait_raises_keyboard_interrupt_at_once_and_stops_the_server()
     let r: serde_json::Value = serde_json::from_str(&text).expect("json");
     assert_eq!(r["raised"], "KeyboardInterrupt", "{r}");
     // Within a wait slice (0.1 s) plus the kill; allow for a loaded machine.
-    assert!(r["seconds_to_raise"].as_f64().unwrap() < 1.0, "{r}");
+    assert!(num(&r, "seconds_to_raise") < 1.0, "{r}");
     // The other thread ticks every 10 ms; with the GIL held it would not tick at all.
-    assert!(r["ticks_while_waiting"].as_u64().unwrap() >= 30, "{r}");
+    assert!(count(&r, "ticks_while_waiting") >= 30, "{r}");
     assert_eq!(r["bridge_open"], false);
     assert_eq!(r["server_gone"], true, "{r}");
 }

@@ -42,9 +42,17 @@ def fluid(size, water=(), drift=1e-3):
 def dem(spheres, young=1e6, damping=0.0, fixed=False):
     """A YADE scene of spheres [(centre, radius)] with a plain frictional contact law."""
     from yade import O, utils
-    from yade.wrapper import (Bo1_Sphere_Aabb, FrictMat, ForceResetter, InsertionSortCollider, InteractionLoop,
-                              Ig2_Sphere_Sphere_ScGeom, Ip2_FrictMat_FrictMat_FrictPhys,
-                              Law2_ScGeom_FrictPhys_CundallStrack, NewtonIntegrator)
+    from yade.wrapper import (
+        Bo1_Sphere_Aabb,
+        ForceResetter,
+        FrictMat,
+        Ig2_Sphere_Sphere_ScGeom,
+        InsertionSortCollider,
+        InteractionLoop,
+        Ip2_FrictMat_FrictMat_FrictPhys,
+        Law2_ScGeom_FrictPhys_CundallStrack,
+        NewtonIntegrator,
+    )
     O.reset()
     mat = O.materials.append(FrictMat(young=young, poisson=0.3, frictionAngle=0.5, density=2600))
     ids = []

@@ -10,8 +10,8 @@ import sys
 # Under `yade -x`, __file__ is yade itself; argv[0] is this script.
 sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
 import common
-from yade import O, utils
 from lbmdem.yade import couple
+from yade import O, utils
 
 SIZE = (480e-6, 400e-6, 240e-6)
 R = 60e-6
@@ -40,11 +40,14 @@ def gap():
 
 history = []
 peak = 0.0
-for k in range(30):
+for _ in range(30):
     O.run(10, True)
     v = max(O.bodies[i].state.vel.norm() for i in ids[:2])
     peak = max(peak, v)
-    history.append({"time": O.time, "gap": gap(), "speed": v, "fx0": c.force(ids[0])[0], "dry": c.force(ids[2]), "dry_wet": c.last["wetted_fraction"][2], "water": c.last["water_change_rel"]})
+    history.append({
+        "time": O.time, "gap": gap(), "speed": v, "fx0": c.force(ids[0])[0], "dry": c.force(ids[2]),
+        "dry_wet": c.last["wetted_fraction"][2], "water": c.last["water_change_rel"],
+    })
     print("progress", history[-1], file=sys.stderr)
 inter = O.interactions[ids[0], ids[1]]
 result = {

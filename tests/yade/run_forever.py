@@ -6,8 +6,8 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
 import common
-from yade import O
 from lbmdem.yade import couple
+from yade import O
 
 SIZE = (320e-6, 240e-6, 240e-6)
 R = 60e-6

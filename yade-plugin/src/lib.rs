@@ -2,8 +2,7 @@
 //!
 //! It holds `Bridge` (bridge.rs: one coupled session with `lbm-server serve` over
 //! iceoryx2), the protocol version, the error type, and the search for the `lbm-server`
-//! executable. `_gather_bench` is a measurement aid (scripts/bench_yade_gather.py), not an
-//! API.
+//! executable.
 
 mod bridge;
 
@@ -12,9 +11,7 @@ use std::path::{Path, PathBuf};
 
 use pyo3::create_exception;
 use pyo3::exceptions::PyRuntimeError;
-use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::types::{PyList, PyTuple};
 
 create_exception!(lbmdem, LbmdemError, PyRuntimeError, "Error raised by lbmdem (server not found, protocol mismatch, peer gone, ...).");
 
@@ -68,44 +65,6 @@ pub(crate) fn server_path(py: Python<'_>) -> PyResult<PathBuf> {
     )))
 }
 
-fn push_vec3(out: &mut Vec<f64>, v: &Bound<'_, PyAny>) -> PyResult<()> {
-    for i in 0..3 {
-        out.push(v.get_item(i)?.extract()?);
-    }
-    Ok(())
-}
-
-/// Measurement aid for scripts/bench_yade_gather.py: reads `b.id`, `b.state.pos`,
-/// `b.state.vel`, `b.state.angVel` and `b.shape.radius` of each body in `bodies` (a list of
-/// YADE sphere bodies) through attribute look-ups from Rust and returns
-/// `(ids, pos, vel, ang_vel, radius)` as flat lists (`pos` is x0, y0, z0, x1, ...).
-#[pyfunction]
-fn _gather_bench<'py>(py: Python<'py>, bodies: &Bound<'py, PyList>) -> PyResult<Bound<'py, PyTuple>> {
-    let n = bodies.len();
-    let (mut ids, mut radius) = (Vec::<i64>::with_capacity(n), Vec::<f64>::with_capacity(n));
-    let mut pos = Vec::<f64>::with_capacity(3 * n);
-    let mut vel = Vec::<f64>::with_capacity(3 * n);
-    let mut ang_vel = Vec::<f64>::with_capacity(3 * n);
-    for b in bodies.iter() {
-        ids.push(b.getattr(intern!(py, "id"))?.extract()?);
-        let state = b.getattr(intern!(py, "state"))?;
-        push_vec3(&mut pos, &state.getattr(intern!(py, "pos"))?)?;
-        push_vec3(&mut vel, &state.getattr(intern!(py, "vel"))?)?;
-        push_vec3(&mut ang_vel, &state.getattr(intern!(py, "angVel"))?)?;
-        radius.push(b.getattr(intern!(py, "shape"))?.getattr(intern!(py, "radius"))?.extract()?);
-    }
-    PyTuple::new(
-        py,
-        [
-            PyList::new(py, ids)?.into_any(),
-            PyList::new(py, pos)?.into_any(),
-            PyList::new(py, vel)?.into_any(),
-            PyList::new(py, ang_vel)?.into_any(),
-            PyList::new(py, radius)?.into_any(),
-        ],
-    )
-}
-
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PROTOCOL_VERSION", protocol::PROTOCOL_VERSION)?;
@@ -116,6 +75,5 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("FLAG_CHECKPOINT", protocol::wire::FLAG_CHECKPOINT)?;
     m.add_function(wrap_pyfunction!(server_path, m)?)?;
     m.add_class::<bridge::Bridge>()?;
-    m.add_function(wrap_pyfunction!(_gather_bench, m)?)?;
     Ok(())
 }

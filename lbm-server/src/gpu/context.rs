@@ -61,7 +61,7 @@ fn report(a: &wgpu::Adapter) -> AdapterReport {
         backend: format!("{:?}", i.backend),
         device_type: format!("{:?}", i.device_type),
         driver: format!("{} {}", i.driver, i.driver_info).trim().to_string(),
-        max_storage_buffer_binding_size: l.max_storage_buffer_binding_size as u64,
+        max_storage_buffer_binding_size: l.max_storage_buffer_binding_size,
         max_buffer_size: l.max_buffer_size,
         max_storage_buffers_per_shader_stage: l.max_storage_buffers_per_shader_stage,
         max_buffers_per_shader_stage: l.max_buffers_and_acceleration_structures_per_shader_stage,

@@ -176,7 +176,7 @@ fn plan_for(ctx: &GpuContext, dims: Dims, lg: LatticeKind, lh: LatticeKind, boun
         lg,
         lh,
         boundary,
-        (l.max_storage_buffer_binding_size as u64).min(cap),
+        l.max_storage_buffer_binding_size.min(cap),
         l.max_buffer_size,
         // The kernels' one uniform buffer (the step parameters) counts against the
         // combined buffer limit too.

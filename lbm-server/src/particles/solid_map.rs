@@ -381,7 +381,7 @@ mod tests {
             a.centre[0] -= 0.37;
             a.centre[1] += 0.11;
             b.centre[2] += 0.23;
-            map.update(&[a, b], REPAINT_TOLERANCE).unwrap();
+            map.update(&[a, b], REPAINT_TOLERANCE).expect("update");
         }
         let want = fresh(&[a, b]);
         let solid = |m: &SolidMap| m.flags.iter().map(|&f| f != FLUID).collect::<Vec<_>>();
@@ -431,7 +431,7 @@ mod tests {
         let node = map.dims.index(16, 16, 16);
         for (k, &apart) in path.iter().enumerate().skip(1) {
             let grains = place(apart);
-            map.update(&grains, REPAINT_TOLERANCE).unwrap();
+            map.update(&grains, REPAINT_TOLERANCE).expect("update");
             assert_eq!(map.painted(), grains.iter().map(|g| g.centre).collect::<Vec<_>>(), "repaint {k}: not repainted");
             let want = fresh(&grains);
             let differ: Vec<usize> = (0..map.flags.len()).filter(|&n| (map.flags[n] == FLUID) != (want.flags[n] == FLUID)).collect();
@@ -464,13 +464,13 @@ mod tests {
         let before = map.owner.iter().filter(|&&o| o == 1).count() as i64;
         let mut g = g0;
         g.centre = [16.4, 15.8, 16.3];
-        let r = map.update(&[g], REPAINT_TOLERANCE).unwrap();
+        let r = map.update(&[g], REPAINT_TOLERANCE).expect("update");
         let after = map.owner.iter().filter(|&&o| o == 1).count() as i64;
         assert!(!r.covered.is_empty() && !r.uncovered.is_empty());
         assert_eq!(r.covered.len() as i64 - r.uncovered.len() as i64, after - before);
         // Small moves below the tolerance repaint nothing.
         g.centre[0] += 0.01;
-        assert!(map.update(&[g], REPAINT_TOLERANCE).unwrap().is_empty());
+        assert!(map.update(&[g], REPAINT_TOLERANCE).expect("update").is_empty());
     }
 
     #[test]

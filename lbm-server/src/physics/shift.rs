@@ -57,7 +57,7 @@ mod tests {
             }
         }
         for &dxi in &[1.0, -1.0, 0.5] {
-            check(dxi, w).unwrap();
+            check(dxi, w).expect("check");
             for k in 0..=1000 {
                 let p = k as f64 / 1000.0;
                 let q = p + increment(p, dxi, w);
