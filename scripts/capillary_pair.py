@@ -36,21 +36,14 @@ p.add_argument("--substeps", type=int, default=1, help="DEM iterations per excha
 args = p.parse_args(sys.argv[1:])
 
 R, GAP = 60e-6, 40e-6
-SCENE = """
-# 48 x 40 x 24 periodic nodes of 10 um; viscosity scaled as in scenes/bridge.toml.
+HERE = os.path.dirname(os.path.abspath(sys.argv[0]))
+with open(os.path.join(HERE, "..", "scenes", "water_air_10um.toml")) as f:
+    WATER_AIR = f.read()  # the fluid block shared with the tests
+SCENE = WATER_AIR + """
+# 48 x 40 x 24 periodic nodes of 10 um.
 [domain]
 size_m = [480e-6, 400e-6, 240e-6]
 dx_m = 10e-6
-[fluid]
-surface_tension_n_m = 0.072
-[fluid.water]
-density_kg_m3 = 1000.0
-kinematic_viscosity_m2_s = 4e-5
-[fluid.air]
-density_kg_m3 = 1.2
-kinematic_viscosity_m2_s = 1.5e-5
-[numerics]
-tau_water = 0.8
 [[water]]
 shape = "sphere"
 centre_m = [240e-6, 120e-6, 120e-6]

@@ -83,7 +83,7 @@ pub fn check_capacity(dims: crate::grid::Dims, params: &crate::physics::params::
             Backend::Reference => SETUP_BYTES_PER_NODE + crate::cpu::bytes_per_node(params, 8, 8),
             _ => SETUP_BYTES_PER_NODE,
         };
-    if let Some(avail) = crate::gpu::solver::host_available_bytes() {
+    if let Some(avail) = crate::gpu::budget::host_available_bytes() {
         let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
         anyhow::ensure!(
             host <= avail,

@@ -59,7 +59,22 @@ pub struct Diagnostics {
     pub water_shifted: f64,
 }
 
+/// The water a solver books outside the phase field's own conservation, since the start
+/// (lu^3): taken out by nodes that moving grains covered, put in by refilling the nodes they
+/// uncovered, and added by interface shifts (condensation positive, evaporation negative).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WaterBooks {
+    pub covered: f64,
+    pub uncovered: f64,
+    pub shifted: f64,
+}
+
 impl Diagnostics {
+    /// These diagnostics with the solver's water books.
+    pub fn with_books(self, b: WaterBooks) -> Self {
+        Diagnostics { water_covered: b.covered, water_uncovered: b.uncovered, water_shifted: b.shifted, ..self }
+    }
+
     /// The water volume with the covering and uncovering by moving grains and the
     /// interface shifts undone: the quantity the solver conserves.
     pub fn conserved_water(&self) -> f64 {
@@ -175,8 +190,7 @@ pub struct SolverState {
     /// "gpu" or "cpu": a state only goes back into the backend that wrote it.
     pub backend: String,
     pub step: u64,
-    /// water_covered, water_uncovered, water_shifted (lu^3).
-    pub books: [f64; 3],
+    pub books: WaterBooks,
     pub buffers: Vec<Vec<u8>>,
     pub grains: Vec<Sphere>,
     pub painted: Vec<[f64; 3]>,

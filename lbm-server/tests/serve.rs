@@ -11,7 +11,8 @@
 mod common;
 
 use protocol::handshake::{Accepted, GrainSpec, Hello, Layout};
-use protocol::transport::{no_hook, session_leftovers, ClientLink, PeerState};
+use protocol::peer::{session_leftovers, PeerState};
+use protocol::transport::{no_hook, ClientLink};
 use protocol::wire::{Command, GrainLoad, GrainState, ReplyHeader, Status, StepHeader};
 use protocol::ProtocolError;
 use std::process::{Child, Command as Process, Stdio};
@@ -21,22 +22,11 @@ const SERVER: &str = env!("CARGO_BIN_EXE_lbm-server");
 const DX: f64 = 10e-6;
 
 /// 32 x 24 x 24 periodic nodes, two grains of 6 lu with a 2 lu gap and water between.
-const FLUID: &str = r#"
+const FLUID: &str = concat!(
+    r#"
 [domain]
 size_m = [320e-6, 240e-6, 240e-6]
 dx_m = 10e-6
-[fluid]
-surface_tension_n_m = 0.072
-[fluid.water]
-density_kg_m3 = 1000.0
-kinematic_viscosity_m2_s = 4e-5
-[fluid.air]
-density_kg_m3 = 1.2
-kinematic_viscosity_m2_s = 1.5e-5
-[numerics]
-tau_water = 0.8
-interface_width_lu = 4
-mobility_lu = 0.05
 [[water]]
 shape = "sphere"
 centre_m = [160e-6, 120e-6, 120e-6]
@@ -44,7 +34,9 @@ radius_m = 50e-6
 kind = "drop"
 [[materials]]
 contact_angle_deg = 25
-"#;
+"#,
+    include_str!("../../scenes/water_air_10um.toml")
+);
 
 const CENTRES: [[f64; 3]; 2] = [[95e-6, 120e-6, 120e-6], [225e-6, 120e-6, 120e-6]];
 const RADIUS: f64 = 60e-6;
@@ -459,7 +451,7 @@ fn a_stopped_client_ends_the_server_and_an_idle_one_does_not() {
 
 #[test]
 fn state_of_a_session_that_never_existed_is_absent() {
-    assert_eq!(protocol::transport::node_state("lbmdem-server-never-was").expect("list"), PeerState::Absent);
+    assert_eq!(protocol::peer::node_state("lbmdem-server-never-was").expect("list"), PeerState::Absent);
 }
 
 /// An evaporation command shifts the interfaces in sub-shifts over the coming steps

@@ -211,7 +211,7 @@ fn a_killed_yade_ends_its_server_within_5_s_without_leftovers() {
         assert!(t.elapsed() < Duration::from_secs(5), "server {server} still running {:?} after YADE died", t.elapsed());
         std::thread::sleep(Duration::from_millis(20));
     }
-    assert_eq!(protocol::transport::session_leftovers(&session).expect("list"), Vec::<String>::new());
+    assert_eq!(protocol::peer::session_leftovers(&session).expect("list"), Vec::<String>::new());
 }
 
 #[test]

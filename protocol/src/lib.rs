@@ -4,6 +4,7 @@
 //! - `handshake`: the control messages that open and close a session (serde).
 //! - `codec`: their bytes (magic + version + bincode 2); the only module that knows bincode.
 //! - `names`: session ids and the iceoryx2 service and node names derived from them.
+//! - `peer`: whether the other end's node is alive and its process runs (stalls).
 //! - `transport`: both ends over iceoryx2, with event-driven waits, deadlines and dead-peer
 //!   detection.
 //!
@@ -13,6 +14,7 @@ pub mod codec;
 pub mod error;
 pub mod handshake;
 pub mod names;
+pub mod peer;
 pub mod transport;
 pub mod wire;
 

@@ -2,7 +2,8 @@
 //! field unchanged, sessions do not cross, and a peer that goes away ends the other's wait.
 
 use protocol::handshake::{Accepted, ControlReply, GrainSpec, Hello};
-use protocol::transport::{no_hook, session_leftovers, ClientLink, Request, ServerLink};
+use protocol::peer::session_leftovers;
+use protocol::transport::{no_hook, ClientLink, Request, ServerLink};
 use protocol::wire::{GrainLoad, GrainState, ReplyHeader, StepHeader};
 use protocol::ProtocolError;
 use std::time::{Duration, Instant};

@@ -2,26 +2,17 @@
 `yade -n -x SCRIPT OUT.json [args]`): the fluid scene, a small DEM scene, and the JSON result."""
 
 import json
+import os
 import sys
 
-# 48 x 40 x 24 periodic nodes of 10 um; the same fluids as scenes/bridge.toml (viscosity
-# scaled: sigma_lu = 4.5e-3, dt = 2.5e-7 s). Water is added per script.
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+# Water and air at 10 um (scenes/water_air_10um.toml) in a periodic box; water is added per
+# script.
 FLUID = """
 [domain]
 size_m = [{sx:e}, {sy:e}, {sz:e}]
 dx_m = 10e-6
-[fluid]
-surface_tension_n_m = 0.072
-[fluid.water]
-density_kg_m3 = 1000.0
-kinematic_viscosity_m2_s = 4e-5
-[fluid.air]
-density_kg_m3 = 1.2
-kinematic_viscosity_m2_s = 1.5e-5
-[numerics]
-tau_water = 0.8
-interface_width_lu = 4
-mobility_lu = 0.05
 [[materials]]
 contact_angle_deg = 25
 [guards]
@@ -30,10 +21,16 @@ max_mass_drift = {drift:e}
 """
 
 
+def water_air_10um():
+    """The fluid block shared with the Rust tests and scripts/capillary_pair.py."""
+    with open(os.path.join(HERE, "..", "..", "scenes", "water_air_10um.toml")) as f:
+        return f.read()
+
+
 def fluid(size, water=(), drift=1e-3):
     """Scene TOML for a periodic box of `size` (m) with water spheres [(centre, radius)];
     `drift` is the water-drift guard (moving wet grains lose water: docs/validation.md)."""
-    text = FLUID.format(sx=size[0], sy=size[1], sz=size[2], drift=drift)
+    text = FLUID.format(sx=size[0], sy=size[1], sz=size[2], drift=drift) + water_air_10um()
     for c, r in water:
         text += f'[[water]]\nshape = "sphere"\ncentre_m = [{c[0]:e}, {c[1]:e}, {c[2]:e}]\nradius_m = {r:e}\nkind = "drop"\n'
     return text

@@ -10,7 +10,8 @@
 
 use crate::LbmdemError;
 use protocol::handshake::{Accepted, GrainSpec, Hello};
-use protocol::transport::{node_state, ClientLink};
+use protocol::peer::node_state;
+use protocol::transport::ClientLink;
 use protocol::wire::{Command as WireCommand, GrainState, Status, StepHeader};
 use protocol::ProtocolError;
 use pyo3::exceptions::PyValueError;

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use pyo3::create_exception;
 use pyo3::exceptions::PyRuntimeError;
+use pyo3::intern;
 use pyo3::prelude::*;
 
 create_exception!(lbmdem, LbmdemError, PyRuntimeError, "Error raised by lbmdem (server not found, protocol mismatch, peer gone, ...).");

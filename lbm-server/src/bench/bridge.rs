@@ -12,7 +12,6 @@
 
 use crate::backend::{make_solver, Backend};
 use crate::grid::{profile, Dims, Setup};
-use crate::lattice::LatticeKind;
 use crate::particles::{paint, Sphere};
 use crate::physics::params::{Collision, LatticeParams, ViscosityBlend};
 use crate::reference::bridge::{from_gap_volume, Bridge};
@@ -43,20 +42,13 @@ impl BridgeCase {
 
     pub fn params(&self) -> LatticeParams {
         LatticeParams {
-            lattice_g: LatticeKind::D3Q19,
-            lattice_h: LatticeKind::D3Q7,
             collision: Collision::Trt,
             blend: ViscosityBlend::InverseTau,
-            rho_l: 1.0,
             rho_g: self.rho_air,
-            tau_l: 0.8,
-            tau_g: 0.8,
-            mobility: 0.05,
             width: self.width,
             sigma: self.sigma,
-            accel: [0.0; 3],
-            force_density: [0.0; 3],
             contact_angles: vec![self.theta_deg.to_radians()],
+            ..LatticeParams::reference()
         }
     }
 

@@ -16,7 +16,7 @@ use crate::backend::{make_solver, Backend};
 use crate::gpu::{shared_context, GpuSolver};
 use crate::grid::{profile, Dims, Setup};
 use crate::lattice::LatticeKind;
-use crate::physics::params::{Collision, LatticeParams, ViscosityBlend};
+use crate::physics::params::{Collision, LatticeParams};
 use crate::solver::Solver;
 use serde::Serialize;
 use std::time::Instant;
@@ -56,22 +56,7 @@ pub struct BenchReport {
 /// The benchmarks' fluid: TRT, density ratio 1000, tau 0.8 in both phases, W = 4,
 /// M = 0.05, gamma = 1e-3, no wetting solids.
 pub fn drop_params(lg: LatticeKind, lh: LatticeKind) -> LatticeParams {
-    LatticeParams {
-        lattice_g: lg,
-        lattice_h: lh,
-        collision: Collision::Trt,
-        blend: ViscosityBlend::LinearTau,
-        rho_l: 1.0,
-        rho_g: 0.001,
-        tau_l: 0.8,
-        tau_g: 0.8,
-        mobility: 0.05,
-        width: 4.0,
-        sigma: 1e-3,
-        accel: [0.0; 3],
-        force_density: [0.0; 3],
-        contact_angles: vec![],
-    }
+    LatticeParams { lattice_g: lg, lattice_h: lh, collision: Collision::Trt, sigma: 1e-3, ..LatticeParams::reference() }
 }
 
 pub fn drop_setup(n: usize, lg: LatticeKind, lh: LatticeKind) -> Setup {

@@ -28,23 +28,29 @@
 //! each row's fluid hull (`MERGE_GAP`); rows without fluid cost nothing, and links into
 //! solids are listed per plane.
 
+#[macro_use]
+mod unroll;
+pub mod collide;
 pub mod kernel;
+mod loads;
+mod observe;
 pub mod real;
 mod remap;
+mod shift;
 pub mod stencil;
 pub mod wetting;
 
-use kernel::{Coeffs, Ctx, Link, Out, Scratch, Span, CHUNK};
+use collide::Out;
+use kernel::{Coeffs, Ctx, Link, Scratch, Span, CHUNK};
 use rayon::prelude::*;
 use real::Real;
 use stencil::{Stencil, Q15, Q19, Q27, Q7};
 
 use crate::grid::{Dims, Flag, Setup, FLUID};
 use crate::lattice::{Lattice, LatticeKind};
-use crate::particles::loads::LOAD_WORDS;
 use crate::particles::{min_image, GrainLoad, SolidMap, Sphere};
 use crate::physics::params::LatticeParams;
-use crate::solver::{Diagnostics, Fields, Reducer, Solver, SolverState};
+use crate::solver::{Diagnostics, Fields, Solver, SolverState, WaterBooks};
 
 /// Longest run of solid nodes a span reaches across (kernel::Span): with 64 (a span is the
 /// row from its first to its last fluid node, cut every 64 nodes) a packed bed of porosity
@@ -88,8 +94,7 @@ pub struct Engine<T: Real, G: Stencil, H: Stencil> {
     h: Vec<T::Pop>,
     h2: Vec<T::Pop>,
     phi: Vec<T>,
-    /// water_covered, water_uncovered, water_shifted (lu^3).
-    books: [f64; 3],
+    books: WaterBooks,
     step: u64,
     snapshot: Option<Box<Snapshot<T>>>,
     _lattices: std::marker::PhantomData<(G, H)>,
@@ -144,15 +149,7 @@ pub fn flops_per_node_step(params: &LatticeParams) -> u64 {
     64 * (qg - 1) / 2 + per_h * (qh - 1) / 2 + 126
 }
 
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-fn neg(e: [i32; 3]) -> [i32; 3] {
+pub(crate) fn neg(e: [i32; 3]) -> [i32; 3] {
     [-e[0], -e[1], -e[2]]
 }
 
@@ -179,7 +176,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             h: Vec::new(),
             h2: vec![T::Pop::default(); dims.nz * kernel::block(H::Q, dims.nx, dims.ny)],
             phi: (0..n).map(|k| if setup.flags[k] == FLUID { T::of(setup.phi[k]) } else { T::default() }).collect(),
-            books: [0.0; 3],
+            books: WaterBooks::default(),
             step: 0,
             snapshot: None,
             _lattices: std::marker::PhantomData,
@@ -438,101 +435,13 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             .for_each_init(Scratch::<T>::default, |sc, (z, (bg, bh))| {
                 let pl = &planes[z];
                 for sp in &pl.spans {
-                    kernel::collide::<T, G, H>(&ctx, z, sp, &pl.glinks, &pl.hlinks, sc, Out::Post { g: &mut *bg, h: &mut *bh });
+                    collide::collide::<T, G, H>(&ctx, z, sp, &pl.glinks, &pl.hlinks, sc, Out::Post { g: &mut *bg, h: &mut *bh });
                 }
             });
         std::mem::swap(&mut self.g, &mut self.g2);
         std::mem::swap(&mut self.h, &mut self.h2);
         self.step += 1;
         self.update_phi();
-    }
-
-    /// Macroscopic values of every fluid node of plane z: f(plane-local node, phi, p, u).
-    fn macros_plane(&self, z: usize, sc: &mut Scratch<T>, f: &mut dyn FnMut(usize, T, T, [T; 3])) {
-        let ctx = Ctx {
-            nx: self.dims.nx,
-            ny: self.dims.ny,
-            nz: self.dims.nz,
-            g: &self.g,
-            h: &self.h,
-            phi: &self.phi,
-            flags: &self.flags,
-            c: &self.c,
-        };
-        let pl = &self.planes[z];
-        for sp in &pl.spans {
-            kernel::collide::<T, G, H>(&ctx, z, sp, &pl.glinks, &pl.hlinks, sc, Out::Macro(&mut *f));
-        }
-    }
-
-    /// Isotropic gradient of phi at node f (the loads' interface normal).
-    fn grad_phi(&self, f: usize) -> [f64; 3] {
-        let mut grad = [0.0; 3];
-        for i in 1..G::Q {
-            let ph = self.phi[self.dims.neighbour(f, G::E[i])].f64();
-            for a in 0..3 {
-                grad[a] += G::W[i] * G::E[i][a] as f64 * ph / G::CS2;
-            }
-        }
-        grad
-    }
-
-    /// The words of particles::loads::GrainLoad::from_words for grain `h`, summed over the
-    /// links from fluid nodes into its boundary solids.
-    fn load_words(&self, h: usize) -> [f64; LOAD_WORDS] {
-        let p = &self.p;
-        let sp = &self.map.grains[h];
-        let (beta, kappa, gamma) = (p.beta(), p.kappa(), p.sigma);
-        let mut w = [0.0; LOAD_WORDS];
-        for &s in &self.map.segments[h] {
-            let s = s as usize;
-            for i in 1..G::Q {
-                let e = G::E[i];
-                let f = self.dims.neighbour(s, neg(e));
-                if !self.is_fluid(f) {
-                    continue;
-                }
-                let ef = [e[0] as f64, e[1] as f64, e[2] as f64];
-                let c = self.dims.coords(f);
-                let x = [c[0] as f64 + 0.5 * ef[0], c[1] as f64 + 0.5 * ef[1], c[2] as f64 + 0.5 * ef[2]];
-                let r = min_image(self.dims, x, sp.centre);
-                let uw = sp.surface_velocity(r);
-                let eu = dot(ef, uw);
-                let gin = self.pull_g(f, G::OPP[i]).f64();
-                let gout = gin + 2.0 * G::W[i] * eu / G::CS2;
-                let phi = self.phi[f].f64();
-                let rho = p.density(phi);
-                let k = -2.0 * G::W[i] / G::CS2;
-                let da = [k * ef[0], k * ef[1], k * ef[2]];
-                let grad = self.grad_phi(f);
-                let gn = dot(grad, grad).sqrt();
-                let nh = if gn > 1e-9 { [grad[0] / gn, grad[1] / gn, grad[2] / gn] } else { [0.0; 3] };
-                let (nda, gda) = (dot(nh, da), dot(grad, da));
-                let fk = beta * phi * phi * (1.0 - phi) * (1.0 - phi) + 0.5 * kappa * gn * gn;
-                let mut parts = [[0.0; 3]; 3];
-                for a in 0..3 {
-                    parts[0][a] = rho * ((gout + gin) * ef[a] - (gout - gin) * uw[a]);
-                    parts[1][a] = gamma * gn * (da[a] - nh[a] * nda);
-                    parts[2][a] = fk * da[a] - kappa * grad[a] * gda;
-                }
-                for (k, v) in parts.iter().enumerate() {
-                    let t = cross(r, *v);
-                    for a in 0..3 {
-                        w[3 * k + a] += v[a];
-                        w[9 + 3 * k + a] += t[a];
-                    }
-                }
-                let rl = dot(r, r).sqrt().max(1e-9);
-                let ns = [r[0] / rl, r[1] / rl, r[2] / rl];
-                let area = dot(da, ns);
-                let gs = dot(grad, ns);
-                let tang = [grad[0] - gs * ns[0], grad[1] - gs * ns[1], grad[2] - gs * ns[2]];
-                w[18] += phi * area;
-                w[19] += area;
-                w[20] += dot(tang, tang).sqrt() * area;
-            }
-        }
-        w
     }
 
     fn state_name() -> String {
@@ -553,43 +462,11 @@ impl<T: Real, G: Stencil, H: Stencil> Solver for Engine<T, G, H> {
     }
 
     fn fields(&mut self) -> anyhow::Result<Fields> {
-        let plane = self.plane_len();
-        let mut f = Fields::zeroed(self.dims, self.flags.clone());
-        let this = &*self;
-        f.phi.par_chunks_mut(plane).zip(f.pressure.par_chunks_mut(plane)).zip(f.velocity.par_chunks_mut(plane)).enumerate().for_each_init(
-            Scratch::<T>::default,
-            |sc, (z, ((ph, pr), ve))| {
-                this.macros_plane(z, sc, &mut |r, phi, p, u| {
-                    ph[r] = phi.f64();
-                    pr[r] = p.f64();
-                    ve[r] = [u[0].f64(), u[1].f64(), u[2].f64()];
-                });
-            },
-        );
-        Ok(f)
+        Ok(self.read_fields())
     }
 
     fn diagnostics(&mut self) -> anyhow::Result<Diagnostics> {
-        let plane = self.plane_len();
-        let this = &*self;
-        let (rl, rg) = (this.p.rho_l, this.p.rho_g);
-        let parts: Vec<Reducer> = (0..this.dims.nz)
-            .into_par_iter()
-            .map_init(Scratch::<T>::default, |sc, z| {
-                let mut red = Reducer::new(rl, rg);
-                this.macros_plane(z, sc, &mut |r, phi, p, u| {
-                    red.add((z * plane + r) as u64, phi.f64(), p.f64(), [u[0].f64(), u[1].f64(), u[2].f64()]);
-                });
-                red
-            })
-            .collect();
-        let mut all = Reducer::new(rl, rg);
-        for p in &parts {
-            all.merge(p);
-        }
-        let mut d = all.finish(self.step);
-        [d.water_covered, d.water_uncovered, d.water_shifted] = self.books;
-        Ok(d)
+        Ok(self.reduce())
     }
 
     fn backend(&self) -> String {
@@ -627,65 +504,11 @@ impl<T: Real, G: Stencil, H: Stencil> Solver for Engine<T, G, H> {
     }
 
     fn grain_loads(&mut self) -> anyhow::Result<Vec<GrainLoad>> {
-        let this = &*self;
-        Ok((0..this.map.grains.len()).into_par_iter().map(|h| GrainLoad::from_words(&this.load_words(h))).collect())
+        Ok(self.loads())
     }
 
     fn shift_interface(&mut self, dxi: f64) -> anyhow::Result<f64> {
-        crate::physics::shift::check(dxi, self.p.width)?;
-        let n = self.dims.count();
-        let plane = self.plane_len();
-        let this = &*self;
-        // Per fluid node: the phi change (rounded to storage) to the rest population, and
-        // the p* change that keeps p = p* rho cs2 (gpu/shaders/shift.wgsl says why), added
-        // to every incoming g_i in proportion to its weight.
-        let per: Vec<(T::Pop, T, f64)> = (0..n)
-            .into_par_iter()
-            .map(|k| {
-                if !this.is_fluid(k) {
-                    return (T::Pop::default(), T::default(), 0.0);
-                }
-                let old = this.phi[k].f64();
-                let dh = T::pop(T::of(crate::physics::shift::increment(old, dxi, this.p.width)));
-                if dh == T::Pop::default() {
-                    return (dh, T::default(), 0.0);
-                }
-                let dphi = T::unpop(dh).f64();
-                let pstar: f64 = (0..G::Q).map(|i| this.pull_g(k, i).f64()).sum();
-                let dp = pstar * (this.p.density(old) / this.p.density(old + dphi) - 1.0);
-                (dh, T::of(dp), dphi)
-            })
-            .collect();
-        let added: f64 = per.iter().map(|x| x.2).sum();
-        let (dims, flags, nx) = (self.dims, &self.flags, self.dims.nx);
-        let fluid = |m: usize| flags[m] == FLUID;
-        self.g.par_chunks_mut(kernel::block(G::Q, nx, dims.ny)).enumerate().for_each(|(z, chunk)| {
-            for j in 0..G::Q {
-                let w = T::of(G::W[j]);
-                for r in 0..plane {
-                    let p = z * plane + r;
-                    if !fluid(p) {
-                        continue;
-                    }
-                    let t = dims.neighbour(p, G::E[j]);
-                    let reader = if fluid(t) { t } else { p };
-                    chunk[kernel::local(G::Q, j, r, nx)] += w * per[reader].1;
-                }
-            }
-        });
-        self.h.par_chunks_mut(kernel::block(H::Q, nx, dims.ny)).enumerate().for_each(|(z, chunk)| {
-            for r in 0..plane {
-                let p = z * plane + r;
-                if fluid(p) {
-                    let k = kernel::local(H::Q, 0, r, nx);
-                    chunk[k] = T::pop_add(chunk[k], per[p].0);
-                }
-            }
-        });
-        self.refresh_ghosts();
-        self.update_phi();
-        self.books[2] += added;
-        Ok(added)
+        self.shift(dxi)
     }
 
     fn save_state(&mut self) -> anyhow::Result<SolverState> {

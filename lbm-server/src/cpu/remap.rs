@@ -144,7 +144,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     fn repaint(&mut self, r: &Remap, region: &[usize], mut saved: HashMap<usize, Incoming<T>>) {
         for &n in &r.covered {
             if let Some(s) = saved.remove(&(n as usize)) {
-                self.books[0] += s.h[..H::Q].iter().map(|&v| T::unpop(v).f64()).sum::<f64>();
+                self.books.covered += s.h[..H::Q].iter().map(|&v| T::unpop(v).f64()).sum::<f64>();
             }
         }
         let fresh: HashSet<u32> = r.uncovered.iter().map(|&(n, _)| n).collect();
@@ -207,7 +207,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         }
         let (lg, lh) = (crate::lattice::Lattice::new(self.p.lattice_g), crate::lattice::Lattice::new(self.p.lattice_h));
         for (n, phi, pstar, u) in fills {
-            self.books[1] += phi;
+            self.books.uncovered += phi;
             let mut s = Incoming { g: [T::default(); QMAX], h: [T::Pop::default(); QMAX] };
             for i in 0..H::Q {
                 s.h[i] = T::pop(T::of(phi * lh.gamma(i, u)));

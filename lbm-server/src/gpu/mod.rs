@@ -4,8 +4,12 @@
 //! Runs on any Vulkan/Metal/DX12 GPU and, in CI, on Mesa's lavapipe. The kernels are
 //! the f32 twins of `cpu::CpuSolver`; `tests/gpu_vs_cpu.rs` holds them to each other.
 
+mod boundary;
+pub mod budget;
 pub mod context;
+mod kernels;
 pub mod layout;
+mod populations;
 pub mod prelude;
 pub mod solver;
 

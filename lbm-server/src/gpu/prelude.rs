@@ -168,24 +168,17 @@ pub fn module_source(prelude: &str, kernel: &str) -> String {
 mod tests {
     use super::*;
     use crate::lattice::LatticeKind;
-    use crate::physics::params::ViscosityBlend;
 
     fn params(lg: LatticeKind, lh: LatticeKind) -> LatticeParams {
         LatticeParams {
             lattice_g: lg,
             lattice_h: lh,
             collision: Collision::Trt,
-            blend: ViscosityBlend::LinearTau,
-            rho_l: 1.0,
-            rho_g: 0.001,
-            tau_l: 0.8,
             tau_g: 0.6,
-            mobility: 0.05,
-            width: 4.0,
             sigma: 1e-3,
             accel: [0.0, 0.0, -1e-7],
-            force_density: [0.0; 3],
             contact_angles: vec![0.4, 2.0],
+            ..LatticeParams::reference()
         }
     }
 

@@ -59,6 +59,29 @@ pub struct LatticeParams {
 }
 
 impl LatticeParams {
+    /// The starting point that tests, benchmarks and examples vary from: D3Q19
+    /// hydrodynamics and a D3Q7 phase field, BGK, tau 0.8 in both phases, density ratio
+    /// 1000, W = 4, M = 0.05, gamma = 0.01, no body forces and no wetting solids. Scenes
+    /// (scene::Scene) derive theirs from SI inputs instead.
+    pub fn reference() -> Self {
+        LatticeParams {
+            lattice_g: LatticeKind::D3Q19,
+            lattice_h: LatticeKind::D3Q7,
+            collision: Collision::Bgk,
+            blend: ViscosityBlend::LinearTau,
+            rho_l: 1.0,
+            rho_g: 0.001,
+            tau_l: 0.8,
+            tau_g: 0.8,
+            mobility: 0.05,
+            width: 4.0,
+            sigma: 0.01,
+            accel: [0.0; 3],
+            force_density: [0.0; 3],
+            contact_angles: vec![],
+        }
+    }
+
     /// beta = 12 gamma / W (paper eq. 6).
     pub fn beta(&self) -> f64 {
         12.0 * self.sigma / self.width
@@ -192,22 +215,7 @@ mod tests {
 
     #[test]
     fn tau_blends_hit_the_bulk_values() {
-        let mut p = LatticeParams {
-            lattice_g: LatticeKind::D3Q19,
-            lattice_h: LatticeKind::D3Q7,
-            collision: Collision::Bgk,
-            blend: ViscosityBlend::LinearTau,
-            rho_l: 1.0,
-            rho_g: 0.001,
-            tau_l: 0.8,
-            tau_g: 0.6,
-            mobility: 0.02,
-            width: 4.0,
-            sigma: 0.01,
-            accel: [0.0; 3],
-            force_density: [0.0; 3],
-            contact_angles: vec![],
-        };
+        let mut p = LatticeParams { tau_g: 0.6, mobility: 0.02, ..LatticeParams::reference() };
         for b in [ViscosityBlend::LinearTau, ViscosityBlend::InverseTau, ViscosityBlend::LinearDynamic] {
             p.blend = b;
             assert!((p.tau(1.0) - 0.8).abs() < 1e-12, "{b:?}");

@@ -13,6 +13,8 @@
 //! memory (its own goes when its node drops).
 
 pub mod checkpoint;
+pub mod handshake;
+mod plausible;
 pub mod session;
 
 use crate::backend::Backend;
@@ -21,11 +23,13 @@ use crate::output::history::History;
 use crate::output::si::SiDiagnostics;
 use crate::output::vtk::write_vti;
 use crate::run::check_guards;
+use handshake::Refusal;
 use protocol::handshake::ControlReply;
-use protocol::transport::{PeerState, Request, ServerLink};
+use protocol::peer::PeerState;
+use protocol::transport::{Request, ServerLink};
 use protocol::wire::{GrainLoad, ReplyHeader, Status, StepHeader, FLAG_ANALYSIS, FLAG_CHECKPOINT, FLAG_DIAGNOSTICS, FLAG_FRAME};
 use protocol::ProtocolError;
-use session::{Refusal, Session};
+use session::Session;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 

@@ -21,14 +21,15 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use super::checkpoint::{self, Checkpoint};
+use super::handshake::{scene_of, Refusal};
+use super::plausible::implausible_load;
 use crate::backend::{make_solver, Backend};
 use crate::output::grains::GrainTable;
 use crate::particles::Sphere;
-use crate::scene::schema::{Grain, SceneFile};
 use crate::scene::Scene;
 use crate::solver::{Diagnostics, Solver};
 use crate::units::Quantity;
-use protocol::handshake::{Accepted, Hello, UNITS_SI};
+use protocol::handshake::{Accepted, Hello};
 use protocol::wire::{Command, GrainLoad, GrainState, ReplyHeader, Status, StepHeader, KNOWN_FLAGS};
 use std::time::Instant;
 
@@ -43,59 +44,6 @@ pub const CHUNK_S: f64 = 0.25;
 pub const MOVE_PER_GROUP_LU: f64 = 0.01;
 /// Longest group (steps).
 pub const MAX_GROUP_STEPS: u64 = 64;
-
-/// What the server refuses, in words for the DEM user.
-pub type Refusal = String;
-
-/// The scene of a hello: its TOML with the DEM's grains as `[[grains]]`, validated like a
-/// scene file (every error names the key or the grain). The scene itself must not list
-/// grains, and needs no `output.steps` (the DEM owns time).
-pub fn scene_of(hello: &Hello) -> Result<Scene, Refusal> {
-    if hello.protocol_version != protocol::PROTOCOL_VERSION {
-        return Err(format!(
-            "protocol version mismatch: the client speaks version {}, this server version {}",
-            hello.protocol_version,
-            protocol::PROTOCOL_VERSION
-        ));
-    }
-    if let Some(m) = hello.layout.mismatch() {
-        return Err(format!("wire layout mismatch: {m}"));
-    }
-    if hello.units != UNITS_SI {
-        return Err(format!("units {:?} are not spoken here; the protocol is {UNITS_SI:?}", hello.units));
-    }
-    if let Some(a) = (0..3).find(|&a| !hello.origin_m[a].is_finite()) {
-        return Err(format!("origin_m[{a}] = {} is not finite", hello.origin_m[a]));
-    }
-    if !hello.start_time_s.is_finite() {
-        return Err(format!("start_time_s = {} is not finite", hello.start_time_s));
-    }
-    let mut file: SceneFile = toml::from_str(&hello.scene_toml).map_err(|e| format!("scene: {e}"))?;
-    if !file.grains.is_empty() || file.grains_csv.is_some() {
-        return Err("scene: the grains of a coupled run come from the DEM; remove [[grains]] and grains_csv from the scene".into());
-    }
-    if file.output.steps.is_none() && file.output.end_time_s.is_none() {
-        // The DEM decides how long the run is; validation wants a length.
-        file.output.steps = Some(1);
-    }
-    let mut seen = std::collections::HashSet::new();
-    for (i, g) in hello.grains.iter().enumerate() {
-        if !seen.insert(g.id) {
-            return Err(format!("grain {i} (id {}): the id appears twice in the handshake", g.id));
-        }
-        file.grains.push(Grain {
-            centre_m: std::array::from_fn(|a| g.position_m[a] - hello.origin_m[a]),
-            radius_m: g.radius_m,
-            material: g.material,
-            // The motion is the DEM's, not prescribed: validate the placement only.
-            velocity_m_s: [0.0; 3],
-            angular_velocity_rad_s: [0.0; 3],
-        });
-    }
-    let base = hello.scene_dir.as_deref().map(std::path::Path::new);
-    // Errors name grains[i]: the handshake index, stated in docs/protocol.md.
-    Scene::from_inputs_in(file, base).map_err(|e| format!("scene: {e}"))
-}
 
 /// The fluid side of a session.
 pub struct Session {
@@ -543,30 +491,6 @@ impl Session {
     }
 }
 
-/// The first load in `table` that no stable fluid can exert (None if all are plausible): a
-/// non-finite force or torque, or a force above the lattice's reference pressure
-/// `p_ref_pa` = rho_w c_s^2 (a density change of 100 %) over the grain's whole surface, or
-/// a torque above that force times the radius. Real loads stay many orders below (1e-5 N
-/// against a bound of 2e-2 N for the default sample's grains): the fluid around the grain
-/// has blown up between two guard checks, and the load sent to the DEM would fling the
-/// grain (a deep-drying run once sent 3.6e5 N, docs/validation.md 6.6).
-pub fn implausible_load(table: &GrainTable, ids: &[u64], p_ref_pa: f64) -> Option<String> {
-    let norm = |v: &[f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    (0..table.len()).find_map(|i| {
-        let r = table.radius_m[i];
-        let f_max = p_ref_pa * 4.0 * std::f64::consts::PI * r * r;
-        let (f, t) = (norm(&table.force_n[i]), norm(&table.torque_nm[i]));
-        (!(f <= f_max && t <= f_max * r)).then(|| {
-            format!(
-                "the fluid load on grain {} (index {i}) is {f:.4e} N and {t:.4e} N m, above what a stable fluid can exert \
-                 ({f_max:.4e} N: the reference pressure {p_ref_pa:.4e} Pa over its surface, and that times its radius): the \
-                 fluid near it has blown up",
-                ids[i]
-            )
-        })
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -576,18 +500,12 @@ mod tests {
     /// bit between chunks of 1, 7 and 64 steps.
     #[test]
     fn moving_grains_do_not_depend_on_the_chunks() {
-        let scene = r#"
+        let scene = concat!(
+            include_str!("../../../scenes/water_air_10um.toml"),
+            r#"
 [domain]
 size_m = [200e-6, 160e-6, 160e-6]
 dx_m = 10e-6
-[fluid]
-surface_tension_n_m = 0.072
-[fluid.water]
-density_kg_m3 = 1000.0
-kinematic_viscosity_m2_s = 4e-5
-[fluid.air]
-density_kg_m3 = 1.2
-kinematic_viscosity_m2_s = 1.5e-5
 [[water]]
 shape = "sphere"
 centre_m = [100e-6, 80e-6, 80e-6]
@@ -595,7 +513,8 @@ radius_m = 45e-6
 kind = "drop"
 [[materials]]
 contact_angle_deg = 30
-"#;
+"#
+        );
         let grain = |id: u64, x: f64, v: f64| protocol::handshake::GrainSpec {
             id,
             radius_m: 35e-6,
@@ -619,30 +538,5 @@ contact_angle_deg = 30
         for policy in [7, 64] {
             assert_eq!(run(policy), one, "chunks of {policy} steps");
         }
-    }
-
-    #[test]
-    fn implausible_loads_are_named() {
-        // The default sample's scale: R = 50 um, p_ref = 1000 kg/m^3 (23.1 m/s)^2 = 5.3e5 Pa,
-        // so the bound is 1.7e-2 N. A capillary load of 4e-5 N passes; the 3.6e5 N that
-        // the deep-drying run once sent, a NaN, and a torque of the bound force at twice
-        // the radius do not, and the first of them is named by its id.
-        let p_ref = 1000.0 * 23.094f64.powi(2);
-        let table = |f: [f64; 3], t: [f64; 3]| GrainTable {
-            radius_m: vec![5e-5, 5e-5],
-            force_n: vec![[2e-5, -3.7e-5, 1e-6], f],
-            torque_nm: vec![[1e-10, 0.0, 0.0], t],
-            ..Default::default()
-        };
-        let ids = [7, 29];
-        let ok = table([1e-5, 0.0, 0.0], [0.0, 0.0, 1e-10]);
-        assert_eq!(implausible_load(&ok, &ids, p_ref), None);
-        let bound = p_ref * 4.0 * std::f64::consts::PI * 2.5e-9;
-        for (f, t) in [([7.1e4, 2.2e5, -2.7e5], [0.0; 3]), ([f64::NAN, 0.0, 0.0], [0.0; 3]), ([0.0; 3], [0.0, 2.0 * bound * 5e-5, 0.0])] {
-            let m = implausible_load(&table(f, t), &ids, p_ref).expect("an implausible load passed");
-            assert!(m.contains("grain 29 (index 1)"), "{m}");
-        }
-        // Just below the bound passes: the check does not cut into real loads.
-        assert_eq!(implausible_load(&table([0.99 * bound, 0.0, 0.0], [0.0; 3]), &ids, p_ref), None);
     }
 }

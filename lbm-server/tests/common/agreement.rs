@@ -16,16 +16,13 @@ pub fn setup(lg: LatticeKind, lh: LatticeKind, collision: Collision, blend: Visc
         lattice_h: lh,
         collision,
         blend,
-        rho_l: 1.0,
         rho_g: 0.01,
         tau_l: 0.7,
         tau_g: 0.9,
-        mobility: 0.05,
-        width: 4.0,
-        sigma: 0.01,
         accel: [0.0, 0.0, -2e-6],
         force_density: [1e-6, 0.0, 0.0],
         contact_angles: vec![(60f64).to_radians(), (120f64).to_radians()],
+        ..LatticeParams::reference()
     };
     let mut phi = vec![0.0; dims.count()];
     let mut flags = vec![0u32; dims.count()];

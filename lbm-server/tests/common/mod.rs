@@ -12,8 +12,7 @@ pub mod agreement;
 
 use lbm_server::backend::{make_solver, Backend};
 use lbm_server::grid::{profile, Dims, Flag, Setup, FLUID};
-use lbm_server::lattice::LatticeKind;
-use lbm_server::physics::params::{Collision, LatticeParams, ViscosityBlend};
+use lbm_server::physics::params::LatticeParams;
 use lbm_server::solver::{Fields, Solver};
 use std::io::Write;
 use std::time::Instant;
@@ -25,22 +24,7 @@ pub const CS2: f64 = 1.0 / 3.0;
 /// D3Q19 hydrodynamics, D3Q7 phase field, BGK, W = 4, M = 0.05, gamma = 0.01,
 /// tau = 0.8 in both phases, water density 1 and air density `1 / rho_ratio`.
 pub fn params(rho_ratio: f64) -> LatticeParams {
-    LatticeParams {
-        lattice_g: LatticeKind::D3Q19,
-        lattice_h: LatticeKind::D3Q7,
-        collision: Collision::Bgk,
-        blend: ViscosityBlend::LinearTau,
-        rho_l: 1.0,
-        rho_g: 1.0 / rho_ratio,
-        tau_l: 0.8,
-        tau_g: 0.8,
-        mobility: 0.05,
-        width: 4.0,
-        sigma: 0.01,
-        accel: [0.0; 3],
-        force_density: [0.0; 3],
-        contact_angles: vec![],
-    }
+    LatticeParams { rho_g: 1.0 / rho_ratio, ..LatticeParams::reference() }
 }
 
 /// The backend the suite runs on (`LBM_BACKEND=auto|gpu|cpu|reference`, default auto).
