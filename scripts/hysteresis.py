@@ -101,11 +101,9 @@ def options(argv):
     g.add_argument("--relax-every", type=int, default=250, help="LBM steps between two convergence checks")
     g.add_argument("--relax-max", type=int, default=2500, help="most LBM steps of one relaxation")
     g.add_argument("--start-relax-max", type=int, default=4000,
-                   help="most LBM steps of the first relaxation, from the water box: in the default sample the water "
-                        "first sits in convex bulges over the sample's surface (suction -0.36 kPa, steady for 500 "
-                        "steps), retreats into the surface throats at 2,500-3,250 steps (+0.34 kPa) and creeps on "
-                        "(+0.38 kPa at 4,000, converged at 6,000 with +0.46); 4,000 keeps the default within 10 "
-                        "minutes (docs/hysteresis.md)")
+                   help="most LBM steps of the first relaxation, from the water box (the default sample's water "
+                        "retreats into the surface throats by 3,250 steps and converges at ~6,000; 4,000 keeps the "
+                        "default run within 10 minutes: docs/hysteresis.md)")
     g.add_argument("--motion-tol", type=float, default=2e-4, help="interface speed at convergence (lu/step)")
     g.add_argument("--speed-tol", type=float, default=2e-2,
                    help="largest fluid speed at convergence (lu/step): a guard against violent flow; the spurious "

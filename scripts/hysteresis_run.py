@@ -41,33 +41,33 @@ def settle(O, triax, goal, log, what, max_iter=400000, chunk=1000):
     while done < max_iter:
         O.run(chunk, True)
         done += chunk
-        p, unb = -triax.meanStress, utils.unbalancedForce()
-        if abs(p - goal) <= 0.01 * goal and unb <= 0.01:
-            log(f"{what}: {done} iterations, wall stress {p:.0f} Pa, unbalanced force {unb:.4f}")
+        p, unbalanced = -triax.meanStress, utils.unbalancedForce()
+        if abs(p - goal) <= 0.01 * goal and unbalanced <= 0.01:
+            log(f"{what}: {done} iterations, wall stress {p:.0f} Pa, unbalanced force {unbalanced:.4f}")
             return
     raise RuntimeError(f"{what}: not settled after {max_iter} iterations (wall stress {p:.0f} Pa for a goal of "
-                       f"{goal:.0f} Pa, unbalanced force {unb:.3f})")
+                       f"{goal:.0f} Pa, unbalanced force {unbalanced:.3f})")
 
 
-def resume_sample(O, a, log):
-    """The sample and path state saved by ``Run.checkpoint`` in ``a.out``."""
+def resume_sample(O, opts, log):
+    """The sample and path state saved by ``Run.checkpoint`` in ``opts.out``."""
     import json
 
     from yade.wrapper import TriaxialStressController
-    with open(os.path.join(a.out, "checkpoint.json")) as f:
+    with open(os.path.join(opts.out, "checkpoint.json")) as f:
         state = json.load(f)
-    O.load(os.path.join(a.out, "checkpoint.yade.gz"))
+    O.load(os.path.join(opts.out, "checkpoint.yade.gz"))
     if O.iter != state["iter"]:
         raise RuntimeError(f"checkpoint.yade.gz is at DEM iteration {O.iter}, checkpoint.json at {state['iter']}: "
                            "they are not from the same checkpoint")
     triax = next(e for e in O.engines if isinstance(e, TriaxialStressController))
-    log(f"resuming {a.out} at point {state['points']} ({state['phase']}, Sr {state['sr']:.3f}), DEM iteration {O.iter}")
+    log(f"resuming {opts.out} at point {state['points']} ({state['phase']}, Sr {state['sr']:.3f}), DEM iteration {O.iter}")
     return Sample(O, state["spheres"], state["walls"], triax), state
 
 
-def prepare(O, a, log):
-    """A cloud of ``a.grains`` spheres, diameters uniform in [d_min, d_max], compressed by six
-    walls to ``a.confinement``: frictionless first (a dense packing), then with the friction."""
+def prepare(O, opts, log):
+    """A cloud of ``opts.grains`` spheres, diameters uniform in [d_min, d_max], compressed by six
+    walls to ``opts.confinement``: frictionless first (a dense packing), then with the friction."""
     from yade import pack, utils
     from yade.wrapper import (
         Bo1_Box_Aabb,
@@ -84,24 +84,24 @@ def prepare(O, a, log):
         TriaxialStressController,
     )
     O.reset()
-    rm = 0.25 * (a.d_min + a.d_max)
-    fuzz = (a.d_max - a.d_min) / (a.d_max + a.d_min)
-    solids = a.grains * 4.0 / 3.0 * math.pi * rm ** 3
+    rm = 0.25 * (opts.d_min + opts.d_max)
+    fuzz = (opts.d_max - opts.d_min) / (opts.d_max + opts.d_min)
+    solids = opts.grains * 4.0 / 3.0 * math.pi * rm ** 3
     side = (solids / 0.15) ** (1 / 3)  # a loose cloud (porosity 0.85: makeCloud fills ~0.3 at most)
-    gmat = O.materials.append(FrictMat(young=a.young, poisson=a.stiffness_ratio, frictionAngle=0.0,
-                                       density=a.density * a.density_scale, label="grains"))
-    wmat = O.materials.append(FrictMat(young=a.young, poisson=a.stiffness_ratio, frictionAngle=0.0, density=0,
+    gmat = O.materials.append(FrictMat(young=opts.young, poisson=opts.stiffness_ratio, frictionAngle=0.0,
+                                       density=opts.density * opts.density_scale, label="grains"))
+    wmat = O.materials.append(FrictMat(young=opts.young, poisson=opts.stiffness_ratio, frictionAngle=0.0, density=0,
                                        label="walls"))
     walls = [O.bodies.append(w) for w in utils.aabbWalls([(0, 0, 0), (side, side, side)], thickness=0, material=wmat)]
     sp = pack.SpherePack()
-    sp.makeCloud((0, 0, 0), (side, side, side), rMean=rm, rRelFuzz=fuzz, num=a.grains, seed=a.seed)
-    if len(sp) != a.grains:
-        raise RuntimeError(f"the cloud holds {len(sp)} grains, {a.grains} were asked for")
+    sp.makeCloud((0, 0, 0), (side, side, side), rMean=rm, rRelFuzz=fuzz, num=opts.grains, seed=opts.seed)
+    if len(sp) != opts.grains:
+        raise RuntimeError(f"the cloud holds {len(sp)} grains, {opts.grains} were asked for")
     spheres = list(sp.toSimulation(material=gmat))
     # stiffnessUpdateInterval=1: the controller's wall stiffness is not saved by O.save; updated
     # every iteration, a scene loaded from a checkpoint moves its walls as the original would.
-    triax = TriaxialStressController(thickness=0, stressMask=7, internalCompaction=False, goal1=-a.confinement,
-                                     goal2=-a.confinement, goal3=-a.confinement, max_vel=0.05,
+    triax = TriaxialStressController(thickness=0, stressMask=7, internalCompaction=False, goal1=-opts.confinement,
+                                     goal2=-opts.confinement, goal3=-opts.confinement, max_vel=0.05,
                                      stiffnessUpdateInterval=1, label="triax")
     O.engines = [
         ForceResetter(),
@@ -109,46 +109,46 @@ def prepare(O, a, log):
         InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Box_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_FrictPhys()],
                         [Law2_ScGeom_FrictPhys_CundallStrack()]),
         triax,
-        NewtonIntegrator(damping=a.damping, gravity=(0, 0, 0)),
+        NewtonIntegrator(damping=opts.damping, gravity=(0, 0, 0)),
     ]
     O.dt = 0.5 * utils.PWaveTimeStep()
-    settle(O, triax, a.confinement, log, "frictionless compaction")
+    settle(O, triax, opts.confinement, log, "frictionless compaction")
     # Friction on (grain-grain only: the walls stay frictionless, min rule of Ip2_FrictMat).
-    O.materials[gmat].frictionAngle = math.radians(a.friction)
-    tan = math.tan(math.radians(a.friction))
+    O.materials[gmat].frictionAngle = math.radians(opts.friction)
+    tan = math.tan(math.radians(opts.friction))
     for i in O.interactions:
         if i.isReal and i.id1 not in walls and i.id2 not in walls:
             i.phys.tangensOfFrictionAngle = tan
-    settle(O, triax, a.confinement, log, f"friction {a.friction:g} deg")
+    settle(O, triax, opts.confinement, log, f"friction {opts.friction:g} deg")
     return Sample(O, spheres, walls, triax)
 
 
-def scene_toml(a, size, water_lo, water_hi):
+def scene_toml(opts, size, water_lo, water_hi):
     """The fluid scene: a periodic box of air with the walls' box full of water."""
     v = lambda x: "[" + ", ".join(f"{c:.9e}" for c in x) + "]"  # noqa: E731
     return f"""
-# scripts/hysteresis.py: periodic box = walls' box + {a.margin_lu} lu of air all round
+# scripts/hysteresis.py: periodic box = walls' box + {opts.margin_lu} lu of air all round
 [domain]
 size_m = {v(size)}
-dx_m = {a.dx:.9e}
+dx_m = {opts.dx:.9e}
 [fluid]
-surface_tension_n_m = {a.surface_tension}
+surface_tension_n_m = {opts.surface_tension}
 [fluid.water]
 density_kg_m3 = 1000.0
-kinematic_viscosity_m2_s = {a.water_viscosity}
+kinematic_viscosity_m2_s = {opts.water_viscosity}
 [fluid.air]
-density_kg_m3 = {a.air_density}
-kinematic_viscosity_m2_s = {a.air_viscosity}
+density_kg_m3 = {opts.air_density}
+kinematic_viscosity_m2_s = {opts.air_viscosity}
 [numerics]
-tau_water = {a.tau_water}
-interface_width_lu = {a.width}
+tau_water = {opts.tau_water}
+interface_width_lu = {opts.width}
 [[water]]
 shape = "box"
 min_m = {v(water_lo)}
 max_m = {v(water_hi)}
 kind = "drop"
 [[materials]]
-contact_angle_deg = {a.theta}
+contact_angle_deg = {opts.theta}
 [guards]
 check_every_steps = 250
 # The water books overcount for moving wet grains (docs/validation.md section 7); the
@@ -192,51 +192,45 @@ class Run:
     """The coupled saturation path of a prepared sample, or of one resumed from a checkpoint
     (``state``: what ``checkpoint`` saved)."""
 
-    def __init__(self, O, a, s, log, state=None):
+    def __init__(self, O, opts, sample, log, state=None):
         from lbmdem.yade import couple
-        self.O, self.a, self.s, self.log = O, a, s, log
+        self.O, self.opts, self.sample, self.log = O, opts, sample, log
         if state is None:
-            lo, hi, _ = s.box()
-            margin = a.margin_lu * a.dx
+            lo, hi, _ = sample.box()
+            margin = opts.margin_lu * opts.dx
             self.origin = [lo[k] - margin for k in range(3)]
-            size = [math.ceil((hi[k] - lo[k] + 2 * margin) / a.dx - 1e-9) * a.dx for k in range(3)]
-            inset = a.inset_lu * a.dx
+            size = [math.ceil((hi[k] - lo[k] + 2 * margin) / opts.dx - 1e-9) * opts.dx for k in range(3)]
+            inset = opts.inset_lu * opts.dx
             water_lo = [lo[k] - self.origin[k] + inset for k in range(3)]
             water_hi = [hi[k] - self.origin[k] - inset for k in range(3)]
-            self.scene = scene_toml(a, size, water_lo, water_hi)
-            # LBM time step (scene rule: nu = (tau - 1/2) / 3 dx^2 / dt); the DEM step is cut so
-            # that an exchange of m DEM steps is exactly `exchange_steps` LBM steps.
-            self.dt = (a.tau_water - 0.5) / 3.0 * a.dx ** 2 / a.water_viscosity
-            span = a.exchange_steps * self.dt
-            self.m = max(1, math.ceil(span / O.dt))
-            O.dt = span / self.m
+            self.scene = scene_toml(opts, size, water_lo, water_hi)
             self.points, self.phase, self.sr, self.wall0 = 0, "start", None, 0.0
-            for i in s.spheres:
+            for i in sample.spheres:
                 st = O.bodies[i].state
-                st.inertia = st.inertia * a.inertia_scale
-            self.vtk_left = {"drying": list(a.vtk_at), "wetting": sorted(a.vtk_at)}
+                st.inertia = st.inertia * opts.inertia_scale
+            self.vtk_left = {"drying": list(opts.vtk_at), "wetting": sorted(opts.vtk_at)}
             self.rows = []
             self.resumed_at, self.resumed_analysis = None, None
             resume = None
         else:
-            self.origin, self.scene, self.dt, self.m = state["origin"], state["scene"], state["dt"], state["m"]
+            self.origin, self.scene = state["origin"], state["scene"]
             self.points, self.phase, self.sr, self.wall0 = state["points"], state["phase"], state["sr"], state["wall_s"]
             self.vtk_left, self.rows = state["vtk_left"], state["rows"]
             # What the uninterrupted run would know at this point: the fluid step of the
             # checkpoint (relaxations count from it) and the last analysis (the next shift's
             # size comes from its interface area).
             self.resumed_at, self.resumed_analysis = state["lbm_steps"], state["analysis"]
-            resume = os.path.join(a.out, "checkpoint.lbm")
-        self.coupling = couple(self.scene, bodies=s.spheres, substeps=self.m, out_dir=a.out, origin=self.origin,
-                               backend=a.backend, diagnostics_every=25, resume=resume)
+            resume = os.path.join(opts.out, "checkpoint.lbm")
+        # Each exchange is exactly `exchange_steps` LBM steps; couple() cuts O.dt to fit.
+        self.coupling = couple(self.scene, bodies=sample.spheres, lbm_steps=opts.exchange_steps, out_dir=opts.out,
+                               origin=self.origin, backend=opts.backend, diagnostics_every=25, resume=resume)
+        self.dt, self.dem_steps = self.coupling.bridge.dt, self.coupling.substeps
         if self.resumed_analysis is not None:
             self.coupling.analysis = self.resumed_analysis
-        if abs(self.coupling.bridge.dt / self.dt - 1) > 1e-9:
-            raise RuntimeError(f"lbm-server's dt {self.coupling.bridge.dt} s is not the expected {self.dt} s")
         grid = "x".join(str(x) for x in self.coupling.bridge.lattice)
         log(f"{'resumed' if state else 'coupled'}: {grid} nodes, LBM dt {self.dt:.3e} s, DEM dt {O.dt:.3e} s, "
-            f"{self.m} DEM steps per exchange of {a.exchange_steps} LBM steps")
-        self.csv_path = os.path.join(a.out, "hysteresis.csv")
+            f"{self.dem_steps} DEM steps per exchange of {opts.exchange_steps} LBM steps")
+        self.csv_path = os.path.join(opts.out, "hysteresis.csv")
         if state is not None and os.path.exists(self.csv_path):
             set_aside(self.csv_path)  # its rows past the checkpoint are the interrupted run's
         self.csv_file = open(self.csv_path, "w", newline="")  # noqa: SIM115 (open for the whole run, closed in close())
@@ -244,7 +238,7 @@ class Run:
         self.csv.writerow(COLUMNS)
         self.csv.writerows(self.rows)
         self.csv_file.flush()
-        frames = os.path.join(a.out, "frames.csv")
+        frames = os.path.join(opts.out, "frames.csv")
         new = state is None or not os.path.exists(frames)
         self.frames_file = open(frames, "w" if new else "a", newline="")  # noqa: SIM115 (open for the whole run, closed in close())
         self.frames = csv.writer(self.frames_file)
@@ -252,7 +246,7 @@ class Run:
             self.frames.writerow(["phase", "saturation", "lbm_step", "file"])
         # Every convergence check of every relaxation: how each state was reached. A resumed
         # run keeps the checks up to its checkpoint and redoes the rest.
-        trace = os.path.join(a.out, "relax.csv")
+        trace = os.path.join(opts.out, "relax.csv")
         kept = []
         if state is not None and os.path.exists(trace):
             with open(trace, newline="") as f:
@@ -268,7 +262,7 @@ class Run:
 
     def exchanges(self, k):
         if k > 0:
-            self.O.run(k * self.m, True)
+            self.O.run(k * self.dem_steps, True)
 
     def look(self, k):
         """Run k exchanges, the last with the water analysis."""
@@ -278,67 +272,68 @@ class Run:
         return self.coupling.analysis, self.coupling.last
 
     def saturation(self, info):
-        return info["water_volume"] / self.s.pore_volume()
+        return info["water_volume"] / self.sample.pore_volume()
 
     def relax(self):
         """Run until converged (see scripts/hysteresis.py), at most --relax-max LBM steps
         (--start-relax-max for the start)."""
         from yade import utils
-        a = self.a
-        cap = a.start_relax_max if self.phase == "start" else a.relax_max
+        opts = self.opts
+        cap = opts.start_relax_max if self.phase == "start" else opts.relax_max
         # Before the first exchange: step 0, or the checkpoint's step for a resumed run.
         start = self.coupling.last["lbm_steps_total"] if self.coupling.last else (self.resumed_at or 0)
-        k = max(1, a.relax_every // a.exchange_steps)
+        k = max(1, opts.relax_every // opts.exchange_steps)
         seen = []  # the suction at every look of this relaxation
         while True:
-            an, info = self.look(k)
+            analysis, info = self.look(k)
             steps = info["lbm_steps_total"] - start
-            interval = an["motion_interval"] / self.dt
-            speed_i = an["interface_motion"] / a.dx / interval if interval > 0 else math.inf
-            speed_u = info["max_mach"] / math.sqrt(3.0)
-            unb = utils.unbalancedForce()
+            interval = analysis["motion_interval"] / self.dt
+            interface_speed = analysis["interface_motion"] / opts.dx / interval if interval > 0 else math.inf
+            flow_speed = info["max_mach"] / math.sqrt(3.0)
+            unbalanced = utils.unbalancedForce()
             pending = info["shift_pending"]
             self.trace.writerow([self.points, self.phase, info["lbm_steps_total"], steps, self.saturation(info),
-                                 an["suction"] / 1000.0, an["pressure_spread"] / 1000.0, speed_i, speed_u, unb])
+                                 analysis["suction"] / 1000.0, analysis["pressure_spread"] / 1000.0, interface_speed,
+                                 flow_speed, unbalanced])
             self.trace_file.flush()
             # The suction settles more slowly than the interfaces stop: water still creeps
             # through the throats after the menisci look still (docs/hysteresis.md).
-            suction = an["suction"]
+            suction = analysis["suction"]
             drift = abs(suction - seen[-1]) if seen and math.isfinite(suction) else math.inf
             # No cluster with bulk water at two looks in a row (the driest states): eq. 10
             # has nothing to settle, and the other conditions decide.
             unresolved = bool(seen) and not math.isfinite(suction) and not math.isfinite(seen[-1])
             seen.append(suction)
-            suction_ok = unresolved or drift <= a.suction_tol + a.suction_rel_tol * abs(suction)
-            converged = (pending == 0 and speed_i <= a.motion_tol and speed_u <= a.speed_tol
-                         and unb <= a.unbalanced_tol and suction_ok)
+            suction_ok = unresolved or drift <= opts.suction_tol + opts.suction_rel_tol * abs(suction)
+            converged = (pending == 0 and interface_speed <= opts.motion_tol and flow_speed <= opts.speed_tol
+                         and unbalanced <= opts.unbalanced_tol and suction_ok)
             if converged or steps >= cap:
-                return {"steps": steps, "converged": converged, "speed_i": speed_i, "speed_u": speed_u, "unb": unb,
-                        "drift": drift, "lag": remaining_change(seen),
-                        "analysis": an, "info": info}
+                return {"steps": steps, "converged": converged, "interface_speed": interface_speed,
+                        "flow_speed": flow_speed, "unbalanced": unbalanced, "drift": drift, "lag": remaining_change(seen),
+                        "analysis": analysis, "info": info}
 
     def record(self, dxi, r):
-        an, info = r["analysis"], r["info"]
-        st = stresses(self.O, self.s.walls, self.s.spheres, self.coupling.forces)
+        analysis, info = r["analysis"], r["info"]
+        st = stresses(self.O, self.sample.walls, self.sample.spheres, self.coupling.forces)
         sr = self.saturation(info)
         self.sr = sr
         kpa = lambda x: x / 1000.0  # noqa: E731
         phase = self.phase
-        row = [self.points, phase, sr, an["saturation"], kpa(an["suction"]), kpa(st["p_cap"]),
-               kpa(st["p_cap_grain"]), kpa(-st["p"]), kpa(-st["p_cont"]), self.s.porosity(), an["clusters"], an["bubbles"],
-               an["largest_cluster_share"], an["unresolved_share"], dxi, r["steps"], int(r["converged"]),
-               r["speed_i"], r["speed_u"], r["unb"], info["water_change_rel"], info["lbm_steps_total"], self.O.iter,
-               time.time() - self.started, kpa(r["drift"]), kpa(r["lag"]), kpa(an["pressure_spread"])]
+        row = [self.points, phase, sr, analysis["saturation"], kpa(analysis["suction"]), kpa(st["p_cap"]),
+               kpa(st["p_cap_grain"]), kpa(-st["p"]), kpa(-st["p_cont"]), self.sample.porosity(), analysis["clusters"], analysis["bubbles"],
+               analysis["largest_cluster_share"], analysis["unresolved_share"], dxi, r["steps"], int(r["converged"]),
+               r["interface_speed"], r["flow_speed"], r["unbalanced"], info["water_change_rel"], info["lbm_steps_total"], self.O.iter,
+               time.time() - self.started, kpa(r["drift"]), kpa(r["lag"]), kpa(analysis["pressure_spread"])]
         self.rows.append(row)
         self.csv.writerow(row)
         self.csv_file.flush()
         self.points += 1
         el = time.time() - self.started
-        a = self.a
-        todo = (sr - a.sr_min + a.sr_max - a.sr_min) if phase != "wetting" else (a.sr_max - sr)
-        eta = el / self.points * max(0.0, todo) / (a.dsr or 0.05)
-        self.log(f"{phase:8s} Sr {sr:.3f}  s {kpa(an['suction']):7.3f} kPa  p_cap {kpa(st['p_cap']):7.3f} kPa "
-                 f"(grain form {kpa(st['p_cap_grain']):7.3f})  clusters {an['clusters']:3d}  bubbles {an['bubbles']:3d}  "
+        opts = self.opts
+        todo = (sr - opts.sr_min + opts.sr_max - opts.sr_min) if phase != "wetting" else (opts.sr_max - sr)
+        eta = el / self.points * max(0.0, todo) / (opts.dsr or 0.05)
+        self.log(f"{phase:8s} Sr {sr:.3f}  s {kpa(analysis['suction']):7.3f} kPa  p_cap {kpa(st['p_cap']):7.3f} kPa "
+                 f"(grain form {kpa(st['p_cap_grain']):7.3f})  clusters {analysis['clusters']:3d}  bubbles {analysis['bubbles']:3d}  "
                  f"relaxed {r['steps']} steps{'' if r['converged'] else ' (not converged)'}  ETA ~{eta / 60:.1f} min")
         for t in list(self.vtk_left.get(phase, [])):
             if (phase == "drying" and sr <= t) or (phase == "wetting" and sr >= t):
@@ -356,11 +351,11 @@ class Run:
         import json
         self.coupling.checkpoint()
         self.exchanges(1)
-        out = self.a.out
+        out = self.opts.out
         self.O.save(os.path.join(out, "checkpoint.yade.gz"))
-        state = {"origin": self.origin, "scene": self.scene, "dt": self.dt, "m": self.m, "points": self.points,
+        state = {"origin": self.origin, "scene": self.scene, "points": self.points,
                  "phase": self.phase, "sr": self.sr, "wall_s": time.time() - self.started, "vtk_left": self.vtk_left,
-                 "rows": self.rows, "spheres": self.s.spheres, "walls": self.s.walls, "iter": self.O.iter,
+                 "rows": self.rows, "spheres": self.sample.spheres, "walls": self.sample.walls, "iter": self.O.iter,
                  "time": self.O.time, "lbm_steps": self.coupling.last["lbm_steps_total"],
                  "analysis": self.coupling.analysis}
         tmp = os.path.join(out, "checkpoint.json.tmp")
@@ -370,24 +365,24 @@ class Run:
         self.log(f"checkpoint at point {self.points} (DEM iteration {self.O.iter}) in {out}")
 
     def next_dxi(self):
-        a = self.a
-        if a.dxi is not None:
-            return a.dxi
+        opts = self.opts
+        if opts.dxi is not None:
+            return opts.dxi
         area = self.coupling.analysis["interface_area"] if self.coupling.analysis else 0.0
         if area <= 0:
             return 1.0
-        return min(1.0, max(0.1, a.dsr * self.s.pore_volume() / area / a.dx))
+        return min(1.0, max(0.1, opts.dsr * self.sample.pore_volume() / area / opts.dx))
 
     def path(self):
-        a = self.a
+        opts = self.opts
         if self.points == 0:
             self.record(0.0, self.relax())
             self.phase = "drying"
             self.maybe_checkpoint()
-        while self.points < a.max_points:
-            if self.phase in ("start", "drying") and self.sr <= a.sr_min:
+        while self.points < opts.max_points:
+            if self.phase in ("start", "drying") and self.sr <= opts.sr_min:
                 self.phase = "wetting"
-            if self.phase == "wetting" and self.sr >= a.sr_max:
+            if self.phase == "wetting" and self.sr >= opts.sr_max:
                 break
             if self.phase == "start":
                 self.phase = "drying"
@@ -399,13 +394,13 @@ class Run:
             if self.phase == "wetting" and self.sr <= before:
                 self.log(f"wetting stalled at Sr {self.sr:.3f} (no interface left to move): stopping")
                 break
-            if a.stop_after and self.points >= a.stop_after:
-                self.log(f"stopping after {self.points} points (--stop-after); resume with --resume {a.out}")
+            if opts.stop_after and self.points >= opts.stop_after:
+                self.log(f"stopping after {self.points} points (--stop-after); resume with --resume {opts.out}")
                 return False
         return True
 
     def maybe_checkpoint(self):
-        k = self.a.checkpoint_every
+        k = self.opts.checkpoint_every
         if k and self.points % k == 0:
             self.checkpoint()
 

@@ -3,12 +3,11 @@
 //! The pair is the one that stopped the deep-drying run of scripts/hysteresis.py: grains of
 //! 4.34 and 4.25 lu whose surfaces both pass within 0.003 lu of node (16, 16, 16), on a
 //! line of centres that no lattice direction is normal to. At that separation all 18
-//! neighbours of the node are solid. Before the fix, the grain that left the node uncovered
-//! it, the refill found no fluid neighbour to average and wrote phi = 0 and p = 0 beside
-//! wetted solids, and the node reached 1e18 m/s within two steps. A pocket of several
-//! nodes all opened by one repaint did the same. Now a refill with no old fluid among its
-//! stencil neighbours averages over the 5^3 box, and a node with no fluid neighbour at all
-//! stays solid (particles::sealing_owner).
+//! neighbours of the node are solid. A refill there that wrote phi = 0 and p = 0 beside
+//! wetted solids (no fluid neighbour to average) sends the node to 1e18 m/s within two
+//! steps, and so does a pocket of several nodes opened by one repaint; so a refill with no
+//! old fluid among its stencil neighbours averages over the 5^3 box, and a node with no
+//! fluid neighbour at all stays solid (particles::sealing_owner).
 //!
 //! Here a water bridge holds the pair; the grains go from 0.12 lu of overlap to the sealed
 //! separation and then 0.12 lu apart, 150 steps at each. Asserted: every field stays finite,

@@ -12,13 +12,14 @@
 //!   every condensation shift, and each relaxation conserves the water to 1e-5 relative.
 
 mod common;
+use common::drive::{relax, shift, Criterion};
 use common::*;
 use lbm_server::analysis::water::water_state;
 use lbm_server::backend::{make_solver, Backend};
 use lbm_server::grid::{profile, Dims, Setup};
 use lbm_server::particles::{paint, Sphere};
-use lbm_server::process::relax::{interface_area, relax, Criterion};
-use lbm_server::process::shift::{shift, SUB_SHIFT_LU};
+use lbm_server::process::relax::interface_area;
+use lbm_server::process::shift::SUB_SHIFT_LU;
 use lbm_server::solver::Solver;
 use std::f64::consts::PI;
 

@@ -17,27 +17,18 @@ use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("repo root").to_path_buf()
-}
+use common::yade::{output_within, repo};
 
 fn yade(script: &str, out: &std::path::Path, extra: &[&str]) -> Command {
-    let mut c = Command::new("yade");
-    c.arg("-n").arg("-x").arg(repo().join("tests/yade").join(script)).arg(out).args(extra);
-    // From / so that YADE imports the installed lbmdem (not yade-plugin/python); the server
-    // is this build's, named through $LBMDEM_SERVER.
-    c.current_dir("/").env("LBMDEM_SERVER", env!("CARGO_BIN_EXE_lbm-server"));
+    let mut c = common::yade::command(&format!("tests/yade/{script}"));
+    c.arg(out).args(extra);
     c
 }
 
 fn run_json(script: &str, extra: &[&str]) -> serde_json::Value {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("result.json");
-    let child = yade(script, &out, extra)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| panic!("cannot run yade ({e}): install it (apt-get install yade)"));
+    let child = common::yade::spawn(yade(script, &out, extra).stdout(Stdio::piped()).stderr(Stdio::piped()));
     let o = output_within(child, Duration::from_secs(900));
     let text = std::fs::read_to_string(&out).unwrap_or_else(|_| {
         panic!(
@@ -48,28 +39,6 @@ fn run_json(script: &str, extra: &[&str]) -> serde_json::Value {
         )
     });
     serde_json::from_str(&text).expect("result JSON")
-}
-
-/// The child's output, or a panic (after killing it and the server it started) if it runs
-/// longer than `limit`.
-fn output_within(mut child: Child, limit: Duration) -> std::process::Output {
-    let t = Instant::now();
-    while child.try_wait().expect("try_wait").is_none() {
-        if t.elapsed() > limit {
-            let pid = child.id();
-            // The server is its child: kill it too (it would also notice its parent's death).
-            let _ = Command::new("pkill").args(["-9", "-P", &pid.to_string()]).status();
-            let _ = child.kill();
-            let o = child.wait_with_output().expect("output");
-            panic!(
-                "still running after {limit:?}; stdout:\n{}\nstderr:\n{}",
-                String::from_utf8_lossy(&o.stdout),
-                String::from_utf8_lossy(&o.stderr)
-            );
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().expect("output")
 }
 
 fn num(r: &serde_json::Value, key: &str) -> f64 {
@@ -219,16 +188,7 @@ fn yade_runs_the_user_script_which_starts_the_server_itself() {
     // What a user types: `yade scripts/capillary_pair.py`; no server is started by hand.
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("pair");
-    let o = Command::new("yade")
-        .args(["-n", "-x"])
-        .arg(repo().join("scripts/capillary_pair.py"))
-        .arg("--out")
-        .arg(&out)
-        .args(["--iterations", "40"])
-        .current_dir("/")
-        .env("LBMDEM_SERVER", env!("CARGO_BIN_EXE_lbm-server"))
-        .output()
-        .expect("yade");
+    let o = common::yade::command("scripts/capillary_pair.py").arg("--out").arg(&out).args(["--iterations", "40"]).output().expect("yade");
     assert!(o.status.success(), "yade failed:\n{}\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     let csv = std::fs::read_to_string(out.join("pair.csv")).expect("pair.csv");
     let rows: Vec<Vec<f64>> = csv.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().expect("number")).collect()).collect();

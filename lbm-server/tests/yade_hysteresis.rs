@@ -14,49 +14,23 @@
 //!   third point as the run that went through: the same steps, iterations, clusters and
 //!   bubbles, Sr within 1e-4 relative, suction and p_cap within 1 % + 0.005 kPa. The fluid
 //!   restarts bit for bit (serve.rs); YADE's saved scene does not hold all of its state (the
-//!   triaxial controller's wall stiffness, now updated every iteration for this reason, was
-//!   worth 2e-4 in Sr), and what remains was measured at 4e-5 in Sr (2.5e-6 with an earlier
-//!   build) and 1.2e-3 in the suction and p_cap of a relaxation stopped mid-way
-//!   (--relax-max 300 here).
+//!   triaxial controller's wall stiffness is worth 2e-4 in Sr if it is not updated every
+//!   iteration, which is why it is), and the rest of the difference measures 4e-5 in Sr
+//!   and 1.2e-3 in the suction and p_cap of a relaxation stopped mid-way (--relax-max 300
+//!   here).
 //! - Bad options are refused before any work, naming the option.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+mod common;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("repo root").to_path_buf()
-}
+use std::path::Path;
+use std::process::Stdio;
+use std::time::{Duration, Instant};
 
 /// Run scripts/hysteresis.py with `args`; returns (success, stdout + stderr).
 fn hysteresis(args: &[&str], limit: Duration) -> (bool, String) {
-    let mut child = Command::new("yade")
-        .arg("-n")
-        .arg("-x")
-        .arg(repo().join("scripts/hysteresis.py"))
-        .args(args)
-        // From / so that YADE imports the installed lbmdem; this build's server.
-        .current_dir("/")
-        .env("LBMDEM_SERVER", env!("CARGO_BIN_EXE_lbm-server"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| panic!("cannot run yade ({e}): install it (apt-get install yade)"));
-    let t = Instant::now();
-    while child.try_wait().expect("try_wait").is_none() {
-        if t.elapsed() > limit {
-            let _ = Command::new("pkill").args(["-9", "-P", &child.id().to_string()]).status();
-            let _ = child.kill();
-            let o = child.wait_with_output().expect("output");
-            panic!(
-                "hysteresis.py still running after {limit:?}:\n{}{}",
-                String::from_utf8_lossy(&o.stdout),
-                String::from_utf8_lossy(&o.stderr)
-            );
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let o = child.wait_with_output().expect("output");
+    let child =
+        common::yade::spawn(common::yade::command("scripts/hysteresis.py").args(args).stdout(Stdio::piped()).stderr(Stdio::piped()));
+    let o = common::yade::output_within(child, limit);
     (o.status.success(), format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr)))
 }
 

@@ -22,6 +22,15 @@ use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+/// A Python dict of `key => value` pairs (each value converted by pyo3); `?` on failure.
+macro_rules! py_dict {
+    ($py:expr, { $($key:literal => $value:expr),* $(,)? }) => {{
+        let d = PyDict::new($py);
+        $(d.set_item($key, $value)?;)*
+        d
+    }};
+}
+
 /// Bytes of the server log quoted in an error.
 const LOG_TAIL: usize = 2000;
 
@@ -398,36 +407,39 @@ impl Bridge {
             return Err(LbmdemError::new_err(msg));
         }
         self.sequence = header.sequence;
-        let info = PyDict::new(py);
-        info.set_item("sequence", h.sequence)?;
-        info.set_item("lbm_steps", h.lbm_steps)?;
-        info.set_item("lbm_steps_total", h.lbm_steps_total)?;
-        info.set_item("fluid_time", h.fluid_time_s)?;
-        info.set_item("diagnostics_fresh", h.diagnostics_fresh != 0)?;
-        info.set_item("water_volume", h.water_volume_m3)?;
-        info.set_item("water_change_rel", h.water_change_rel)?;
-        info.set_item("max_mach", h.max_mach)?;
-        info.set_item("wetted_fraction", wet)?;
-        info.set_item("server_wall_s", h.server_wall_s)?;
-        info.set_item("exchange_wall_s", started.elapsed().as_secs_f64())?;
-        info.set_item("shift_pending", h.shift_pending_lu)?;
-        info.set_item("water_shifted", h.water_shifted_m3)?;
+        // The names docs/protocol.md and yade-plugin/README.md give the info dict (SI units).
+        let info = py_dict!(py, {
+            "sequence" => h.sequence,
+            "lbm_steps" => h.lbm_steps,
+            "lbm_steps_total" => h.lbm_steps_total,
+            "fluid_time" => h.fluid_time_s,
+            "diagnostics_fresh" => h.diagnostics_fresh != 0,
+            "water_volume" => h.water_volume_m3,
+            "water_change_rel" => h.water_change_rel,
+            "max_mach" => h.max_mach,
+            "wetted_fraction" => wet,
+            "server_wall_s" => h.server_wall_s,
+            "exchange_wall_s" => started.elapsed().as_secs_f64(),
+            "shift_pending" => h.shift_pending_lu,
+            "water_shifted" => h.water_shifted_m3,
+        });
         if h.analysis_fresh != 0 {
-            let a = PyDict::new(py);
-            a.set_item("step", h.analysis_step)?;
-            a.set_item("saturation", h.saturation)?;
-            a.set_item("suction", h.suction_pa)?;
-            a.set_item("air_pressure", h.air_pressure_pa)?;
-            a.set_item("clusters", h.water_clusters)?;
-            a.set_item("bubbles", h.air_bubbles)?;
-            a.set_item("largest_cluster_share", h.largest_cluster_share)?;
-            a.set_item("unresolved_share", h.unresolved_share)?;
-            a.set_item("interface_area", h.interface_area_m2)?;
-            a.set_item("interface_motion", h.interface_motion_m)?;
-            a.set_item("motion_interval", h.motion_interval_s)?;
-            a.set_item("kinetic_energy", h.kinetic_energy_j)?;
-            a.set_item("pressure_spread", h.pressure_spread_pa)?;
-            info.set_item("analysis", a)?;
+            let analysis = py_dict!(py, {
+                "step" => h.analysis_step,
+                "saturation" => h.saturation,
+                "suction" => h.suction_pa,
+                "air_pressure" => h.air_pressure_pa,
+                "clusters" => h.water_clusters,
+                "bubbles" => h.air_bubbles,
+                "largest_cluster_share" => h.largest_cluster_share,
+                "unresolved_share" => h.unresolved_share,
+                "interface_area" => h.interface_area_m2,
+                "interface_motion" => h.interface_motion_m,
+                "motion_interval" => h.motion_interval_s,
+                "kinetic_energy" => h.kinetic_energy_j,
+                "pressure_spread" => h.pressure_spread_pa,
+            });
+            info.set_item("analysis", analysis)?;
         }
         Ok((f, t, info))
     }

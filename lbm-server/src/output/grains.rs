@@ -7,12 +7,12 @@
 //! centre), lengths with dx and positions from node coordinates to metres from the fluid
 //! origin, the frame of the scene file.
 
+use super::csv::{push_value, CsvFile};
 use crate::particles::{GrainLoad, Sphere};
 use crate::units::{Quantity, Units};
 use serde::Serialize;
-use std::fs::File;
-use std::io::{self, Write};
-use std::path::{Path, PathBuf};
+use std::io;
+use std::path::Path;
 
 /// Loads and kinematics of every grain at one time, in SI, one entry per grain in id order
 /// (the solver's order, the scene's `[[grains]]` then `grains_csv` rows).
@@ -112,9 +112,7 @@ pub const COLUMNS: [&str; 20] = [
 
 /// The grains.csv writer; each output time is written and flushed at once.
 pub struct GrainsCsv {
-    file: io::BufWriter<File>,
-    path: PathBuf,
-    rows: u64,
+    csv: CsvFile,
 }
 
 impl GrainsCsv {
@@ -124,10 +122,9 @@ impl GrainsCsv {
     }
 
     /// `create`, or for a run resumed at step `resumed_at` keep the rows up to it and add to
-    /// them (output::open_csv).
+    /// them (output::csv).
     pub fn open(path: &Path, resumed_at: Option<u64>) -> io::Result<GrainsCsv> {
-        let file = io::BufWriter::new(super::open_csv(path, &COLUMNS, resumed_at)?);
-        Ok(GrainsCsv { file, path: path.to_path_buf(), rows: 0 })
+        Ok(GrainsCsv { csv: CsvFile::open(path, &COLUMNS, resumed_at)? })
     }
 
     /// One row per grain of `table`, at `step` (time `time_s`).
@@ -136,24 +133,23 @@ impl GrainsCsv {
         for i in 0..table.len() {
             text.push_str(&format!("{step},{time_s:.9e},{i}"));
             let groups = [table.centre_m[i], table.force_n[i], table.torque_nm[i], table.force_fluid_n[i], table.force_korteweg_n[i]];
-            for v in groups.iter().flatten() {
-                text.push_str(&format!(",{v:.9e}"));
+            for &v in groups.iter().flatten() {
+                push_value(&mut text, v);
             }
-            text.push_str(&format!(",{:.9e},{:.9e}\n", table.wetted_fraction[i], table.contact_line_length_m[i]));
+            push_value(&mut text, table.wetted_fraction[i]);
+            push_value(&mut text, table.contact_line_length_m[i]);
+            text.push('\n');
         }
-        self.file.write_all(text.as_bytes())?;
-        self.file.flush()?;
-        self.rows += table.len() as u64;
-        Ok(())
+        self.csv.write_rows(&text, table.len() as u64)
     }
 
     /// Rows written (grains x output times).
     pub fn rows(&self) -> u64 {
-        self.rows
+        self.csv.rows()
     }
 
     pub fn path(&self) -> &Path {
-        &self.path
+        self.csv.path()
     }
 }
 

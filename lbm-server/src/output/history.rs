@@ -3,10 +3,10 @@
 //! Each row is flushed as it is written so a run that dies (or is killed) keeps every row
 //! up to its last check.
 
+use super::csv::{push_value, CsvFile};
 use super::si::SiDiagnostics;
-use std::fs::File;
-use std::io::{self, Write};
-use std::path::{Path, PathBuf};
+use std::io;
+use std::path::Path;
 
 /// Column names. Suffixes: `_s`, `_m3`, `_m_s`, `_j`, `_kg_m_s`, `_pa`; dimensionless ones
 /// are `step` (a count), `mach`, `*_rel` and `nonfinite_nodes` (a count).
@@ -32,9 +32,7 @@ pub const COLUMNS: [&str; 18] = [
 ];
 
 pub struct History {
-    file: File,
-    path: PathBuf,
-    rows: u64,
+    csv: CsvFile,
 }
 
 impl History {
@@ -44,10 +42,9 @@ impl History {
     }
 
     /// `create`, or for a run resumed at step `resumed_at` keep the rows up to it and add to
-    /// them (output::open_csv).
+    /// them (output::csv).
     pub fn open(path: &Path, resumed_at: Option<u64>) -> io::Result<History> {
-        let file = super::open_csv(path, &COLUMNS, resumed_at)?;
-        Ok(History { file, path: path.to_path_buf(), rows: 0 })
+        Ok(History { csv: CsvFile::open(path, &COLUMNS, resumed_at)? })
     }
 
     pub fn append(&mut self, d: &SiDiagnostics, wall_time_s: f64) -> io::Result<()> {
@@ -69,25 +66,20 @@ impl History {
             d.pressure_air_pa,
             d.dp_pa,
         ];
-        // One write per row: a single syscall, so a crash cannot leave half a line behind
-        // more often than the OS does.
         let mut line = d.step.to_string();
         for v in values {
-            line.push_str(&format!(",{v:.9e}"));
+            push_value(&mut line, v);
         }
         line.push_str(&format!(",{},{wall_time_s:.3}\n", d.nonfinite_nodes));
-        self.file.write_all(line.as_bytes())?;
-        self.file.flush()?;
-        self.rows += 1;
-        Ok(())
+        self.csv.write_rows(&line, 1)
     }
 
     pub fn rows(&self) -> u64 {
-        self.rows
+        self.csv.rows()
     }
 
     pub fn path(&self) -> &Path {
-        &self.path
+        self.csv.path()
     }
 }
 

@@ -25,8 +25,8 @@ impl Sphere {
 
     /// Velocity of the grain's surface at offset r from its centre: v + omega x r.
     pub fn surface_velocity(&self, r: [f64; 3]) -> [f64; 3] {
-        let (v, w) = (self.velocity, self.omega);
-        [v[0] + w[1] * r[2] - w[2] * r[1], v[1] + w[2] * r[0] - w[0] * r[2], v[2] + w[0] * r[1] - w[1] * r[0]]
+        use nalgebra::Vector3;
+        (Vector3::from(self.velocity) + Vector3::from(self.omega).cross(&Vector3::from(r))).into()
     }
 
     pub fn is_moving(&self) -> bool {

@@ -23,7 +23,7 @@ pub fn check(dxi: f64, width: f64) -> anyhow::Result<()> {
     anyhow::ensure!(dxi.is_finite() && dxi != 0.0, "interface shift dxi = {dxi} lu: must be a finite, non-zero number of lattice units");
     anyhow::ensure!(
         dxi.abs() <= max_shift(width) * (1.0 + 1e-12),
-        "interface shift |dxi| = {} lu exceeds W/4 = {} lu (interface width W = {width} lu): it would push phi out of [0, 1] (paper eqs. 8-9); shift several times by at most W/4 (process::shift::shift does)",
+        "interface shift |dxi| = {} lu exceeds W/4 = {} lu (interface width W = {width} lu): it would push phi out of [0, 1] (paper eqs. 8-9); shift several times by at most W/4 (process::shift::Pending does)",
         dxi.abs(),
         max_shift(width)
     );

@@ -12,8 +12,6 @@
 //! jump takes 7 % more). The total dxi per step of the saturation path is free; every
 //! single sub-shift obeys physics::shift::check.
 
-use crate::solver::Solver;
-
 /// Largest single sub-shift (lu).
 pub const SUB_SHIFT_LU: f64 = 0.1;
 /// LBM steps between two sub-shifts.
@@ -54,17 +52,4 @@ impl Pending {
     pub fn steps_to_next(&self, step: u64) -> Option<u64> {
         (self.left != 0.0).then(|| self.next_step.saturating_sub(step).max(1))
     }
-}
-
-/// Shift by `dxi` (any size) in sub-shifts, advancing `SUB_SHIFT_STEPS` after each; returns
-/// the water added (lu^3). The driver of standalone runs and tests.
-pub fn shift(solver: &mut dyn Solver, dxi: f64) -> anyhow::Result<f64> {
-    anyhow::ensure!(dxi.is_finite(), "interface shift dxi = {dxi} lu is not finite");
-    let mut pending = Pending { left: dxi, next_step: solver.step_count() };
-    let mut added = 0.0;
-    while let Some(d) = pending.take(solver.step_count()) {
-        added += solver.shift_interface(d)?;
-        solver.advance(SUB_SHIFT_STEPS)?;
-    }
-    Ok(added)
 }

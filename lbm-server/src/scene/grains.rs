@@ -246,7 +246,7 @@ pub fn materials(f: &SceneFile, wall_materials: usize) -> Result<(), SceneError>
 }
 
 fn norm(v: [f64; 3]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+    nalgebra::Vector3::from(v).norm()
 }
 
 /// Check every grain: finite inputs, radius at least 2 lu and small enough for the box, a

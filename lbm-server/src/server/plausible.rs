@@ -11,7 +11,7 @@ use crate::output::grains::GrainTable;
 /// has blown up between two guard checks, and the load sent to the DEM would fling the
 /// grain (a deep-drying run once sent 3.6e5 N, docs/validation.md 6.6).
 pub fn implausible_load(table: &GrainTable, ids: &[u64], p_ref_pa: f64) -> Option<String> {
-    let norm = |v: &[f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let norm = |v: &[f64; 3]| nalgebra::Vector3::from(*v).norm();
     (0..table.len()).find_map(|i| {
         let r = table.radius_m[i];
         let f_max = p_ref_pa * 4.0 * std::f64::consts::PI * r * r;

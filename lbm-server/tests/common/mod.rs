@@ -9,6 +9,8 @@
 #![allow(dead_code)]
 
 pub mod agreement;
+pub mod drive;
+pub mod yade;
 
 use lbm_server::backend::{make_solver, Backend};
 use lbm_server::grid::{profile, Dims, Flag, Setup, FLUID};

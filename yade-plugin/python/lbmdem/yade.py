@@ -14,6 +14,12 @@ with ``O.forces.setPermF/setPermT``: they hold, unchanged, for the ``substeps`` 
 until the next exchange (``addF`` would last one iteration only). The fluid clock is checked
 after every exchange to be within half an LBM step of ``O.time + substeps * O.dt``.
 
+``couple(..., lbm_steps=N)`` instead fixes each exchange at exactly N LBM steps: it takes the
+fluid's time step from the server's answer to the handshake, sets ``substeps`` to the fewest
+DEM iterations of at most the current ``O.dt`` that span them, and cuts ``O.dt`` to fit
+(``coupling.substeps`` says how many). Call it after ``O.dt`` is set (e.g. from
+``PWaveTimeStep``).
+
 Because the loads are permanent forces, ``utils.getStress()`` (contacts only) does not see
 them.
 
@@ -62,14 +68,17 @@ def gather(bodies):
 class Coupling:
     """A YADE scene coupled to lbm-server (see the module docs); made by ``couple``."""
 
-    def __init__(self, scene, *, bodies=None, substeps=1, materials=None, out_dir=None, origin=(0.0, 0.0, 0.0),
+    def __init__(self, scene, *, bodies=None, substeps=None, lbm_steps=None, materials=None, out_dir=None, origin=(0.0, 0.0, 0.0),
                  session=None, server=None, backend=None, diagnostics_every=0, label="lbmdem",
                  hello_timeout=300.0, step_timeout=None, resume=None):
         from yade import O
         from yade.wrapper import NewtonIntegrator, PyRunner, Sphere
 
-        if not (isinstance(substeps, int) and substeps >= 1):
-            raise LbmdemError(f"substeps must be an integer >= 1, got {substeps!r}")
+        if substeps is not None and lbm_steps is not None:
+            raise LbmdemError("give substeps (DEM iterations per exchange) or lbm_steps (LBM steps per exchange), not both")
+        for name, v in (("substeps", substeps), ("lbm_steps", lbm_steps)):
+            if v is not None and not (isinstance(v, int) and v >= 1):
+                raise LbmdemError(f"{name} must be an integer >= 1, got {v!r}")
         text, scene_dir = _scene_text(scene)
         if bodies is None:
             ids = [b.id for b in O.bodies if b is not None and isinstance(b.shape, Sphere)]
@@ -84,7 +93,6 @@ class Coupling:
         self.O = O
         self.ids = ids
         self.bodies = [O.bodies[i] for i in ids]
-        self.substeps = substeps
         self.diagnostics_every = diagnostics_every
         self.exchanges = 0
         self.last = None
@@ -101,6 +109,14 @@ class Coupling:
             session=session, server=server, out_dir=out_dir, scene_dir=scene_dir, start_time=O.time,
             origin=list(origin), backend=backend, hello_timeout=hello_timeout, step_timeout=step_timeout,
             client=f"lbmdem.yade (YADE {_yade_version()})", resume=resume)
+        if lbm_steps is None:
+            self.substeps = substeps or 1
+        else:
+            # The fewest iterations of at most O.dt that make up lbm_steps fluid steps; the
+            # tolerance keeps an O.dt already cut this way (a reloaded scene) as it is.
+            span = lbm_steps * self.bridge.dt
+            self.substeps = max(1, math.ceil(span / O.dt - 1e-9))
+            O.dt = span / self.substeps
         self.name = f"_lbmdem_{self.bridge.session.replace('-', '_')}"
         self.label = label
         # A scene loaded with O.load still has the engine of the session it was saved from.
@@ -108,7 +124,7 @@ class Coupling:
         # PyRunner runs its command in __main__'s namespace.
         import __main__
         setattr(__main__, self.name, self)
-        runner = PyRunner(command=f"{self.name}.exchange()", iterPeriod=substeps, initRun=True, label=label)
+        runner = PyRunner(command=f"{self.name}.exchange()", iterPeriod=self.substeps, initRun=True, label=label)
         engines = list(O.engines)
         at = next((k for k, e in enumerate(engines) if isinstance(e, NewtonIntegrator)), None)
         if at is None:

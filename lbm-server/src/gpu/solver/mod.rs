@@ -33,12 +33,14 @@ pub struct GpuSolver {
     width: f64,
     plan: MemoryPlan,
     pipes: Pipelines,
-    /// Bind groups for even and odd steps, and for observation (its own uniform).
+    /// Bind groups for even and odd steps, and for the one-off passes between steps
+    /// (read-backs, repaints, the shift), which have their own uniform.
     groups: [wgpu::BindGroup; 2],
-    obs_group: wgpu::BindGroup,
-    obs_uniform: wgpu::Buffer,
+    pass_group: wgpu::BindGroup,
+    pass_uniform: wgpu::Buffer,
     phi: wgpu::Buffer,
     outbuf: wgpu::Buffer,
+    /// The reduction kernels' per-workgroup partial sums; also the staging area of repaint batches.
     partials: wgpu::Buffer,
     pops: Vec<wgpu::Buffer>,
     uniforms: [wgpu::Buffer; 2],
@@ -150,11 +152,11 @@ impl GpuSolver {
             })
         };
         let uniforms = [uniform(0), uniform(1)];
-        let obs_uniform = uniform(0);
+        let pass_uniform = uniform(0);
         let buffers =
             kernels::Buffers { flags: &flags, phi: &phi, boundary: &bbuf, out: &outbuf, partials: &partials, grains: &gbuf, pops: &pops };
         let groups = [0, 1].map(|k| kernels::bind_group(dev, &bgl, &uniforms[k], &buffers));
-        let obs_group = kernels::bind_group(dev, &bgl, &obs_uniform, &buffers);
+        let pass_group = kernels::bind_group(dev, &bgl, &pass_uniform, &buffers);
         let pipes = Pipelines::build(dev, &layout, &prelude::prelude(dims, &setup.params, &plan));
         if let Some(e) = pollster::block_on(val.pop()) {
             return Err(GpuError::Runtime { what: "building kernels".into(), msg: e.to_string() });
@@ -172,8 +174,8 @@ impl GpuSolver {
             plan,
             pipes,
             groups,
-            obs_group,
-            obs_uniform,
+            pass_group,
+            pass_uniform,
             phi,
             outbuf,
             partials,
@@ -231,9 +233,10 @@ impl GpuSolver {
         Params::new(parity, offset, count, self.nboundary, moving, self.map.grains.len() as u32)
     }
 
-    fn set_obs(&self, offset: u32, count: u32) {
+    /// The one-off passes' parameters: `count` entries from `offset`, at the current parity.
+    fn set_pass(&self, offset: u32, count: u32) {
         let p = self.params(self.parity() as u32, offset, count);
-        self.ctx.queue.write_buffer(&self.obs_uniform, 0, bytemuck::bytes_of(&p));
+        self.ctx.queue.write_buffer(&self.pass_uniform, 0, bytemuck::bytes_of(&p));
     }
 
     fn copy_all(&self, from: &[&wgpu::Buffer], to: &[&wgpu::Buffer]) {
@@ -391,12 +394,12 @@ impl Solver for GpuSolver {
         let before = self.diagnostics()?.water_volume;
         let mut p = self.params(self.parity() as u32, 0, self.dims.count() as u32);
         p.amount = (dxi as f32).to_bits();
-        self.ctx.queue.write_buffer(&self.obs_uniform, 0, bytemuck::bytes_of(&p));
+        self.ctx.queue.write_buffer(&self.pass_uniform, 0, bytemuck::bytes_of(&p));
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         {
             let mut pass = enc.begin_compute_pass(&Default::default());
             let (x, y) = dispatch_dims(self.dims.count() as u32);
-            pass.set_bind_group(0, &self.obs_group, &[]);
+            pass.set_bind_group(0, &self.pass_group, &[]);
             pass.set_pipeline(&self.pipes.shift);
             pass.dispatch_workgroups(x, y, 1);
         }

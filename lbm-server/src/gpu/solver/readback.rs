@@ -45,11 +45,11 @@ impl GpuSolver {
         let mut offset = 0;
         while offset < nn {
             let count = slab.min(nn - offset);
-            self.set_obs(offset as u32, count as u32);
+            self.set_pass(offset as u32, count as u32);
             let mut enc = self.ctx.device.create_command_encoder(&Default::default());
             {
                 let mut pass = enc.begin_compute_pass(&Default::default());
-                self.encode_phase(&mut pass, &self.obs_group);
+                self.encode_phase(&mut pass, &self.pass_group);
                 let (x, y) = dispatch_dims(count as u32);
                 pass.set_pipeline(&self.pipes.fields);
                 pass.dispatch_workgroups(x, y, 1);
@@ -70,11 +70,11 @@ impl GpuSolver {
     pub(super) fn read_diagnostics(&mut self) -> anyhow::Result<Diagnostics> {
         let nn = self.dims.count();
         let groups = (nn as u32).div_ceil(WORKGROUP).clamp(1, MAX_REDUCE_GROUPS as u32);
-        self.set_obs(0, nn as u32);
+        self.set_pass(0, nn as u32);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         {
             let mut pass = enc.begin_compute_pass(&Default::default());
-            self.encode_phase(&mut pass, &self.obs_group);
+            self.encode_phase(&mut pass, &self.pass_group);
             pass.set_pipeline(&self.pipes.reduce);
             pass.dispatch_workgroups(groups, 1, 1);
         }
@@ -119,11 +119,11 @@ impl GpuSolver {
         if ng == 0 {
             return Ok(Vec::new());
         }
-        self.set_obs(0, 0);
+        self.set_pass(0, 0);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         {
             let mut pass = enc.begin_compute_pass(&Default::default());
-            self.encode_phase(&mut pass, &self.obs_group);
+            self.encode_phase(&mut pass, &self.pass_group);
             let x = (ng as u32).min(65_535);
             pass.set_pipeline(&self.pipes.loads);
             pass.dispatch_workgroups(x, (ng as u32).div_ceil(x), 1);

@@ -59,11 +59,11 @@ impl GpuSolver {
                 let batch = &entries[lo..hi];
                 let split = if lo < ncov { batch.len() } else { 0 };
                 self.ctx.queue.write_buffer(&self.partials, 0, bytemuck::cast_slice(batch));
-                self.set_obs(split as u32, batch.len() as u32);
+                self.set_pass(split as u32, batch.len() as u32);
                 let mut enc = self.ctx.device.create_command_encoder(&Default::default());
                 {
                     let mut pass = enc.begin_compute_pass(&Default::default());
-                    pass.set_bind_group(0, &self.obs_group, &[]);
+                    pass.set_bind_group(0, &self.pass_group, &[]);
                     let (x, y) = dispatch_dims(batch.len() as u32);
                     pass.set_pipeline(&self.pipes.cover);
                     pass.dispatch_workgroups(x, y, 1);
