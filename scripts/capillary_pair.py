@@ -37,7 +37,7 @@ args = p.parse_args(sys.argv[1:])
 
 R, GAP = 60e-6, 40e-6
 HERE = os.path.dirname(os.path.abspath(sys.argv[0]))
-with open(os.path.join(HERE, "..", "scenes", "water_air_10um.toml")) as f:
+with open(os.path.join(HERE, "..", "scenes", "fragments", "water_air_10um.toml")) as f:
     WATER_AIR = f.read()  # the fluid block shared with the tests
 SCENE = WATER_AIR + """
 # 48 x 40 x 24 periodic nodes of 10 um.

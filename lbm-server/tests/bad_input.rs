@@ -386,3 +386,26 @@ fn grains_csv_empty_missing_and_coincident() {
     let msg = csv_err(Some("x_m,y_m,z_m,radius_m\n6e-6,6e-6,5e-6,3e-6\n6e-6,6e-6,5e-6,2.5e-6\n"));
     assert_names(&msg, &["pack.csv, line 3", "coincides with that of", "pack.csv, line 2"]);
 }
+
+/// Three scenes that every per-key range lets through but the scheme cannot carry (each
+/// blows up within a few dozen steps): `check` refuses them naming the key, the value and
+/// the limit (scene::stability).
+#[test]
+fn unstable_scenes_are_refused_with_the_limit() {
+    // Surface tension too large for its tau: at tau_water 0.52 (nu_air / nu_water = 1.5) a
+    // static drop carries sigma_lu up to ~0.04 (the stability map); 120 N/m is sigma_lu
+    // ~0.053 here, inside the hard bound of 0.1.
+    let text = with("tau_water = 0.8", "tau_water = 0.52").replacen("surface_tension_n_m = 0.072", "surface_tension_n_m = 120.0", 1);
+    let msg = err_of(&text);
+    assert_names(&msg, &["fluid.surface_tension_n_m", "sigma_lu", "tau_water 0.5200", "bench --stability"]);
+    // Gravity too strong: 1e8 m/s^2 is 0.01 lu per step^2; between the z walls the water
+    // would fall at up to sqrt(2 a H) = 0.45 lu/step, Mach 0.8.
+    let msg = err_of(&format!("{BASE}\n[body_force]\nacceleration_m_s2 = [0, 0, -1e8]\n"));
+    assert_names(&msg, &["body_force.acceleration_m_s2", "[0.000e0, 0.000e0, -1.000e8]", "times it for 20 steps", "guards.max_mach = 0.3"]);
+    // A body force density too high: 1e12 N/m^3 along x drives the air (100x lighter) to
+    // Mach > 1 within the run.
+    let msg = err_of(&format!("{BASE}\n[body_force]\nforce_density_n_m3 = [1e12, 0, 0]\n"));
+    assert_names(&msg, &["body_force.force_density_n_m3", "times it for 20 steps", "Mach"]);
+    // Gravity at its real value is far inside the bound.
+    Scene::from_toml_str(&format!("{BASE}\n[body_force]\nacceleration_m_s2 = [0, 0, -9.81]\n")).expect("real gravity");
+}

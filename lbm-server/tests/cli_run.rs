@@ -90,13 +90,15 @@ fn tiny_drop_runs_and_conserves_water() {
 
 #[test]
 fn mach_guard_names_step_and_node_and_keeps_last_good_state() {
-    // A body force along x (3e-4 lu) and a small Mach bound: at step 0 only the half-force
-    // shift F / (2 rho) and the start-up capillary forces show (Mach ~ 3e-3, in the air); by
-    // step 10 the air has sped up about tenfold.
-    let text = TINY.replace("[guards]\ncheck_every_steps = 20", "[guards]\ncheck_every_steps = 10\nmax_mach = 0.01")
-        + "\n[body_force]\nforce_density_n_m3 = [3e9, 0, 0]\n";
-    let scene = Scene::from_toml_str(&text).expect("scene");
-    assert!(scene.params.force_density[0] > 0.0);
+    // A body force along x (3e9 N/m^3, 3e-4 lu) and a small Mach bound: at step 0 only the
+    // half-force shift F / (2 rho) and the start-up capillary forces show (Mach ~ 3e-3, in
+    // the air); by step 10 the air has sped up about tenfold. `check` refuses such a force
+    // (scene::stability, tested below), so it goes in after validation: the guard is for what
+    // no check foresees.
+    let text = TINY.replace("[guards]\ncheck_every_steps = 20", "[guards]\ncheck_every_steps = 10\nmax_mach = 0.01");
+    let mut scene = Scene::from_toml_str(&text).expect("scene");
+    scene.params.force_density[0] = scene.units.force_density_lu(3e9);
+    assert!(Scene::from_toml_str(&(text.clone() + "\n[body_force]\nforce_density_n_m3 = [3e9, 0, 0]\n")).is_err());
     let dir = tempfile::tempdir().expect("tempdir");
     let err = run_scene(&scene, dir.path(), Backend::from_env(), &quiet()).expect_err("guard must trip");
     let msg = err.to_string();
@@ -123,6 +125,40 @@ fn mach_guard_names_step_and_node_and_keeps_last_good_state() {
     // History kept the rows written before the failure (step 0 only).
     let history = std::fs::read_to_string(dir.path().join("history.csv")).expect("history");
     assert_eq!(history.lines().count(), 2);
+}
+
+/// `check`'s bound on the speed a body force drives (scene::stability) against the Mach
+/// guard of the run itself, on both sides of the limit. TINY is periodic in x: an
+/// acceleration along x speeds the whole fluid up at a per step^2, and with the air as
+/// viscous as the water (nu = 0.1 lu) the z walls' drag reaches only sqrt(nu t) = 2 of the
+/// 5 lu to the middle within the 40 steps, so the bound a t is close to exact there. (With
+/// TINY's 10x more viscous air the walls slow the middle to 0.7 a t: the bound is an upper
+/// one.)
+#[test]
+fn the_body_force_bound_agrees_with_the_mach_guard() {
+    let tiny = TINY.replace("kinematic_viscosity_m2_s = 1e-4", "kinematic_viscosity_m2_s = 1e-5");
+    let plain = Scene::from_toml_str(&tiny).expect("scene");
+    let steps = plain.numbers.steps as f64;
+    let limit_lu = plain.file.guards.max_mach * (1.0f64 / 3.0).sqrt() / steps;
+    let text_with = |factor: f64| {
+        let a = plain.units.acceleration_m_s2(factor * limit_lu);
+        format!("{tiny}\n[body_force]\nacceleration_m_s2 = [{a:e}, 0, 0]\n")
+    };
+    // 80 % of the limit: accepted, and the run completes under the guard.
+    let below = Scene::from_toml_str(&text_with(0.8)).expect("80 % of the limit is accepted");
+    let dir = tempfile::tempdir().expect("tempdir");
+    run_scene(&below, dir.path(), Backend::from_env(), &quiet()).expect("the run stays under the Mach guard");
+    // 125 %: refused by check, and rightly: the same force put in after validation trips
+    // the guard by the end of the run.
+    let msg = Scene::from_toml_str(&text_with(1.25)).expect_err("125 % of the limit is refused").to_string();
+    assert!(msg.contains("body_force.acceleration_m_s2") && msg.contains("guards.max_mach"), "{msg}");
+    let mut above = plain.clone();
+    above.params.accel[0] = 1.25 * limit_lu;
+    let dir = tempfile::tempdir().expect("tempdir");
+    match run_scene(&above, dir.path(), Backend::from_env(), &quiet()) {
+        Err(RunError::Guard(f)) => assert_eq!(f.guard, Guard::Mach),
+        other => panic!("125 % of the limit should trip the Mach guard: {other:?}"),
+    }
 }
 
 #[test]

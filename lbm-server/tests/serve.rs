@@ -35,7 +35,7 @@ kind = "drop"
 [[materials]]
 contact_angle_deg = 25
 "#,
-    include_str!("../../scenes/water_air_10um.toml")
+    include_str!("../../scenes/fragments/water_air_10um.toml")
 );
 
 const CENTRES: [[f64; 3]; 2] = [[95e-6, 120e-6, 120e-6], [225e-6, 120e-6, 120e-6]];

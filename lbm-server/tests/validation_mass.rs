@@ -17,6 +17,11 @@
 //!    ratio 1000, 4000 steps: no non-finite value, max |u| below 2e-3 lu/step at every check
 //!    (spurious currents are ~5e-4 at this size; a blow-up grows far past that), and the
 //!    phi = 1/2 radius within 0.25 lu of the initial radius.
+//! 3. `stability_map_holds_on_both_sides`: one point of the stability map that `check` uses
+//!    (scene::stability::SIGMA_MAP, `lbm-server bench --stability`): at tau 0.55 in both
+//!    phases the static drop of the map (R = 8, 32^3, 2000 steps) stays finite and below Mach
+//!    0.3 at 80 % of the tabled sigma_lu and does not at 125 % of it. The map's own bisection
+//!    is to 5 %; the margins leave room for the f32 engines and the GPU.
 
 mod common;
 use common::*;
@@ -84,4 +89,16 @@ fn static_drop_density_ratio_1000_stable() {
     let r_half = sphere_radius_half(&f, [n / 2; 3]);
     println!("stable drop: worst max|u| {worst:.3e} over 4000 steps, R_half {r_half:.3} (initial {r})");
     assert!((r_half - r).abs() < 0.25, "drop radius moved from {r} to {r_half:.3}");
+}
+
+#[test]
+fn stability_map_holds_on_both_sides() {
+    let _t = Timer::start("stability_map_holds_on_both_sides");
+    use lbm_server::bench::stability::stays_stable;
+    use lbm_server::scene::stability::sigma_limit;
+    let (tw, ta) = (0.55, 0.55);
+    let limit = sigma_limit(tw, ta).expect("the map covers tau 0.55 at equal viscosities");
+    assert!(limit < 0.1, "the map has no limit below the hard bound here: {limit}");
+    assert!(stays_stable(tw, ta, 0.8 * limit, 2000, backend()).expect("run"), "80 % of the tabled sigma_lu {limit:.3e} blew up");
+    assert!(!stays_stable(tw, ta, 1.25 * limit, 2000, backend()).expect("run"), "125 % of the tabled sigma_lu {limit:.3e} stayed stable");
 }

@@ -7,7 +7,7 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
-# Water and air at 10 um (scenes/water_air_10um.toml) in a periodic box; water is added per
+# Water and air at 10 um (scenes/fragments/water_air_10um.toml) in a periodic box; water is added per
 # script.
 FLUID = """
 [domain]
@@ -23,7 +23,7 @@ max_mass_drift = {drift:e}
 
 def water_air_10um():
     """The fluid block shared with the Rust tests and scripts/capillary_pair.py."""
-    with open(os.path.join(HERE, "..", "..", "scenes", "water_air_10um.toml")) as f:
+    with open(os.path.join(HERE, "..", "..", "scenes", "fragments", "water_air_10um.toml")) as f:
         return f.read()
 
 

@@ -10,6 +10,7 @@
 pub mod bridge;
 pub mod host;
 pub mod laplace;
+pub mod stability;
 pub mod water;
 
 use crate::backend::{make_solver, Backend};

@@ -11,9 +11,10 @@ pub struct Args {
     /// Lattice pairs as G/H, e.g. D3Q19/D3Q7 (default: D3Q19/D3Q7,D3Q27/D3Q7,D3Q19/D3Q19).
     #[arg(long, value_delimiter = ',')]
     pub lattices: Vec<String>,
-    /// Timed steps per case (after a warm-up of a fifth of that).
-    #[arg(long, default_value_t = 200)]
-    pub steps: u64,
+    /// Timed steps per case, after a warm-up of a fifth of that (default 200; 2000 for
+    /// --stability, where a blow-up needs time to grow).
+    #[arg(long)]
+    pub steps: Option<u64>,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -37,6 +38,19 @@ pub struct Args {
     /// lbmpy's.
     #[arg(long)]
     pub laplace: bool,
+    /// Instead of throughput: the stability map, the largest stable surface tension sigma_lu
+    /// of a static drop (density ratio 1000, W = 4) at each tau_water of --taus and each
+    /// air-to-water kinematic viscosity ratio of --viscosity-ratios, run for --steps
+    /// (default 2000 here); what `check` holds scenes to.
+    #[arg(long)]
+    pub stability: bool,
+    /// tau_water values of --stability.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.505, 0.51, 0.52, 0.55, 0.6, 0.7, 0.8, 1.0, 1.5])]
+    pub taus: Vec<f64>,
+    /// nu_air / nu_water values of --stability (15: real air and water; 0.375: the viscosity-
+    /// scaled scenes).
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.375, 1.0, 15.0])]
+    pub viscosity_ratios: Vec<f64>,
     /// Which engine (default: $LBM_BACKEND, else auto).
     #[arg(long, value_enum)]
     pub backend: Option<lbm_server::backend::Backend>,
@@ -73,12 +87,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return Ok(());
     }
     let backend = args.backend.unwrap_or_else(lbm_server::backend::Backend::from_env);
+    let steps = args.steps.unwrap_or(200);
+    anyhow::ensure!(steps > 0, "--steps must be at least 1");
     if args.laplace {
         let n = args.sizes.first().copied().unwrap_or(64);
         let pair = args.lattices.first().map(String::as_str).unwrap_or("D3Q19/D3Q7");
-        anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
         let (g, h) = parse_pair(pair)?;
-        let row = lbm_server::bench::laplace::run(n, g, h, args.steps, backend)?;
+        let row = lbm_server::bench::laplace::run(n, g, h, steps, backend)?;
         if args.json {
             println!("{}", serde_json::to_string(&row)?);
         } else {
@@ -98,11 +113,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         return Ok(());
     }
+    if args.stability {
+        anyhow::ensure!(args.taus.iter().all(|&t| t > 0.5 && t <= 10.0), "--taus: each tau_water must be in (0.5, 10]");
+        anyhow::ensure!(args.viscosity_ratios.iter().all(|&r| r > 0.0 && r.is_finite()), "--viscosity-ratios: each must be positive");
+        let steps = args.steps.unwrap_or(2000);
+        anyhow::ensure!(steps > 0, "--steps must be at least 1");
+        let rows = lbm_server::bench::stability::map(&args.taus, &args.viscosity_ratios, steps, backend)?;
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&rows)?);
+        } else {
+            print!("{}", lbm_server::bench::stability::format_table(&rows));
+        }
+        return Ok(());
+    }
     if args.water {
         let ctx = lbm_server::gpu::shared_context()?;
         let sizes = if args.sizes.is_empty() { vec![32, 48, 64] } else { args.sizes.clone() };
-        anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
-        let rows = lbm_server::bench::water::water_cost(&sizes, args.steps)?;
+        let rows = lbm_server::bench::water::water_cost(&sizes, steps)?;
         if args.json {
             println!("{}", serde_json::to_string_pretty(&rows)?);
         } else {
@@ -127,8 +154,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for n in &names {
         pairs.push(parse_pair(n)?);
     }
-    anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
-    let report = lbm_server::bench::run_bench(&sizes, &pairs, args.steps, backend, args.packed)?;
+    let report = lbm_server::bench::run_bench(&sizes, &pairs, steps, backend, args.packed)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

@@ -11,6 +11,7 @@ pub mod grains;
 pub mod numbers;
 pub mod schema;
 pub mod shapes;
+pub mod stability;
 pub mod validate;
 
 pub use error::SceneError;
@@ -111,6 +112,8 @@ impl Scene {
         };
         let mut numbers = LatticeNumbers::derive(&file, &units, &params, &geometry, tau_phi, density_ratio);
         let grain_inputs = grains::collect(&file, base_dir)?;
+        stability::surface_tension(&params)?;
+        stability::body_forces(&params, &geometry, &units, numbers.steps, file.guards.max_mach, !grain_inputs.is_empty())?;
         grains::validate(&grain_inputs, &file, &geometry, &units, numbers.steps)?;
         let grains = grains::to_lattice(&grain_inputs, &geometry, &units, wall_materials);
         numbers.grains = grains.len();

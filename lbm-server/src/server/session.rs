@@ -501,7 +501,7 @@ mod tests {
     #[test]
     fn moving_grains_do_not_depend_on_the_chunks() {
         let scene = concat!(
-            include_str!("../../../scenes/water_air_10um.toml"),
+            include_str!("../../../scenes/fragments/water_air_10um.toml"),
             r#"
 [domain]
 size_m = [200e-6, 160e-6, 160e-6]
