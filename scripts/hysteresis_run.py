@@ -334,7 +334,8 @@ class Run:
         eta = el / self.points * max(0.0, todo) / (opts.dsr or 0.05)
         self.log(f"{phase:8s} Sr {sr:.3f}  s {kpa(analysis['suction']):7.3f} kPa  p_cap {kpa(st['p_cap']):7.3f} kPa "
                  f"(grain form {kpa(st['p_cap_grain']):7.3f})  clusters {analysis['clusters']:3d}  bubbles {analysis['bubbles']:3d}  "
-                 f"relaxed {r['steps']} steps{'' if r['converged'] else ' (not converged)'}  ETA ~{eta / 60:.1f} min")
+                 f"relaxed {r['steps']} steps{'' if r['converged'] else ' (not converged)'}  "
+                 f"LBM step {info['lbm_steps_total']}  elapsed {el / 60:.1f} min  ETA ~{eta / 60:.1f} min")
         for t in list(self.vtk_left.get(phase, [])):
             if (phase == "drying" and sr <= t) or (phase == "wetting" and sr >= t):
                 self.vtk_left[phase].remove(t)
