@@ -227,6 +227,9 @@ class Run:
         self.dt, self.dem_steps = self.coupling.bridge.dt, self.coupling.substeps
         if self.resumed_analysis is not None:
             self.coupling.analysis = self.resumed_analysis
+        if state is not None:
+            # The diagnostics cadence counts exchanges (diagnostics_every): go on counting.
+            self.coupling.exchanges = state["exchanges"]
         grid = "x".join(str(x) for x in self.coupling.bridge.lattice)
         log(f"{'resumed' if state else 'coupled'}: {grid} nodes, LBM dt {self.dt:.3e} s, DEM dt {O.dt:.3e} s, "
             f"{self.dem_steps} DEM steps per exchange of {opts.exchange_steps} LBM steps")
@@ -353,11 +356,20 @@ class Run:
         self.coupling.checkpoint()
         self.exchanges(1)
         out = self.opts.out
-        self.O.save(os.path.join(out, "checkpoint.yade.gz"))
+        path = os.path.join(out, "checkpoint.yade.gz")
+        self.O.save(path)
+        # Go on from the saved scene itself, as a resumed run does: O.save leaves out part of
+        # the engines' state (the triaxial controller's memory of its wall moves), so without
+        # this the run that goes through and the one resumed here would part.
+        from yade.wrapper import TriaxialStressController
+        self.O.load(path)
+        self.sample.triax = next(e for e in self.O.engines if isinstance(e, TriaxialStressController))
+        self.coupling.reattach()
         state = {"origin": self.origin, "scene": self.scene, "points": self.points,
                  "phase": self.phase, "sr": self.sr, "wall_s": time.time() - self.started, "vtk_left": self.vtk_left,
                  "rows": self.rows, "spheres": self.sample.spheres, "walls": self.sample.walls, "iter": self.O.iter,
                  "time": self.O.time, "lbm_steps": self.coupling.last["lbm_steps_total"],
+                 "exchanges": self.coupling.exchanges,
                  "analysis": self.coupling.analysis}
         tmp = os.path.join(out, "checkpoint.json.tmp")
         with open(tmp, "w") as f:

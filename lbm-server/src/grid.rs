@@ -10,7 +10,7 @@ use crate::physics::params::LatticeParams;
 pub type Flag = u32;
 pub const FLUID: Flag = 0;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Dims {
     pub nx: usize,
     pub ny: usize,

@@ -7,7 +7,7 @@ use crate::grid::{Dims, Flag, FLUID};
 use crate::particles::{GrainLoad, Sphere};
 
 /// Macroscopic fields in lattice units (pressure p = p* rho cs2, velocity in lu/step).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Fields {
     pub dims: Dims,
     pub flags: Vec<Flag>,

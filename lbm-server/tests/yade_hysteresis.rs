@@ -10,14 +10,15 @@
 //!   docs/hysteresis.md); p_cap peaks
 //!   higher on drying; the two forms of p_cap (eq. 11 and the grain-force form) agree to
 //!   0.05 kPa + 5 % at every point; the plots, VTK frames and relax.csv are there.
-//! - A run stopped after two path points and resumed from its checkpoint writes the same
-//!   third point as the run that went through: the same steps, iterations, clusters and
-//!   bubbles, Sr within 1e-4 relative, suction and p_cap within 1 % + 0.005 kPa. The fluid
-//!   restarts bit for bit (serve.rs); YADE's saved scene does not hold all of its state (the
-//!   triaxial controller's wall stiffness is worth 2e-4 in Sr if it is not updated every
-//!   iteration, which is why it is), and the rest of the difference measures 4e-5 in Sr
-//!   and 1.2e-3 in the suction and p_cap of a relaxation stopped mid-way (--relax-max 300
-//!   here).
+//! - A run stopped after two path points and resumed from its checkpoint writes what the
+//!   run that went through writes, bit for bit: hysteresis.csv, relax.csv, frames.csv and
+//!   the server's history.csv and grains.csv, every column but the wall times, with the
+//!   relaxations cut mid-way (--relax-max 300 here). The fluid restarts bit for bit
+//!   (serve.rs; the checkpoint carries the last water analysis, so the first interface
+//!   motion after a resume is measured as before it); YADE's O.save leaves out part of the
+//!   triaxial controller's state (its memory of the wall moves, and its stiffness unless
+//!   updated every iteration), so every run goes on from the scene it has just saved and
+//!   loaded back, as a resumed run does.
 //! - Bad options are refused before any work, naming the option.
 
 mod common;
@@ -203,22 +204,21 @@ fn a_resumed_run_continues_as_the_uninterrupted_one() {
     assert!(ok, "resumed run failed:\n{log}");
     assert!(log.contains("resuming"), "{log}");
     assert!(!stopped.path().exists(), "the resumed run wrote into the stopped run's old folder");
-    let (ra, rb) = (rows(&through.path().join("hysteresis.csv")), rows(&moved.join("hysteresis.csv")));
-    assert_eq!(ra.len(), 3);
-    assert_eq!(rb.len(), 3, "the resumed run should end with 3 points");
-    for k in ["clusters", "bubbles", "lbm_steps", "dem_iterations", "relax_steps"] {
-        assert_eq!(ra[2][k], rb[2][k], "{k}: uninterrupted vs resumed");
-    }
-    for (k, rel, abs) in [
-        ("saturation", 1e-4, 0.0),
-        ("porosity", 1e-4, 0.0),
-        ("suction_kpa", 1e-2, 0.005),
-        ("p_cap_kpa", 1e-2, 0.005),
-        ("p_cap_grain_kpa", 1e-2, 0.005),
-    ] {
-        let (x, y) = (num(&ra[2], k), num(&rb[2], k));
-        println!("{k}: uninterrupted {x}, resumed {y}, relative difference {:.1e}", (x - y).abs() / x.abs().max(1e-12));
-        assert!((x - y).abs() <= rel * x.abs() + abs, "{k}: uninterrupted {x}, resumed {y}");
+    assert_eq!(rows(&through.path().join("hysteresis.csv")).len(), 3);
+    assert_eq!(rows(&moved.join("hysteresis.csv")).len(), 3, "the resumed run should end with 3 points");
+    // Bit for bit, but for the wall-clock columns.
+    for (file, wall) in
+        [("hysteresis.csv", "wall_s"), ("relax.csv", ""), ("frames.csv", ""), ("history.csv", "wall_time_s"), ("grains.csv", "")]
+    {
+        let (ra, rb) = (rows(&through.path().join(file)), rows(&moved.join(file)));
+        assert_eq!(ra.len(), rb.len(), "{file}: {} rows uninterrupted, {} resumed", ra.len(), rb.len());
+        for (i, (x, y)) in ra.iter().zip(&rb).enumerate() {
+            for (k, v) in x {
+                if k != wall {
+                    assert_eq!(Some(v), y.get(k), "{file} row {i} column {k}: uninterrupted vs resumed");
+                }
+            }
+        }
     }
 }
 

@@ -33,7 +33,7 @@ use crate::solver::{Fields, BULK};
 pub const MIN_COMPONENT_NODES: usize = 8;
 
 /// One water cluster.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Cluster {
     /// Fluid nodes with phi > 1/2.
     pub nodes: usize,
@@ -45,7 +45,7 @@ pub struct Cluster {
     pub pressure_rms: Option<f64>,
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WaterState {
     /// Sum of phi over fluid nodes.
     pub water_volume: f64,

@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 /// The checkpoint's name in a run's or a session's output folder.
 pub const FILE: &str = "checkpoint.lbm";
 /// Bumped when the layout or the fields of a kind's value change meaning.
-pub const FORMAT: u32 = 2;
+pub const FORMAT: u32 = 3;
 /// A coupled session's checkpoint (server::checkpoint::Checkpoint).
 pub const SESSION: [u8; 8] = *b"LBMCKPT\0";
 /// A standalone run's checkpoint (run::RunCheckpoint).

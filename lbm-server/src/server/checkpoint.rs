@@ -23,6 +23,8 @@ pub struct Checkpoint {
     /// Conserved water at the first handshake (lu^3): the drift keeps its reference.
     pub initial_water: f64,
     pub shift: crate::process::shift::Pending,
+    /// The last water analysis (None before the first).
+    pub analysis: Option<super::analysis::Analysis>,
     pub solver: SolverState,
 }
 

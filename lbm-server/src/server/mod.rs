@@ -12,6 +12,7 @@
 //! within `transport::SLICE` and the server exits after removing the dead client's shared
 //! memory (its own goes when its node drops).
 
+pub mod analysis;
 pub mod checkpoint;
 pub mod handshake;
 mod plausible;

@@ -20,6 +20,7 @@
 // `!(v >= lo)` is deliberate: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+use super::analysis::Analysis;
 use super::checkpoint::{self, Checkpoint};
 use super::handshake::{scene_of, Refusal};
 use super::plausible::implausible_load;
@@ -66,20 +67,6 @@ pub struct Session {
     pub analysis: Option<Analysis>,
 }
 
-/// One water analysis (FLAG_ANALYSIS), lattice units.
-pub struct Analysis {
-    pub step: u64,
-    pub state: crate::analysis::water::WaterState,
-    pub area: f64,
-    /// Mean interface displacement since the previous analysis (None at the first) and the
-    /// steps between the two.
-    pub motion: Option<f64>,
-    pub interval: u64,
-    pub kinetic_energy: f64,
-    /// phi and flags of this analysis (pressure and velocity dropped).
-    fields: crate::solver::Fields,
-}
-
 impl Session {
     /// Build the solver for the hello's scene (GPU memory checked first), or continue from
     /// the hello's checkpoint.
@@ -115,6 +102,7 @@ impl Session {
             s.t0_s = ck.t0_s;
             s.initial_water = ck.initial_water;
             s.shift = ck.shift;
+            s.analysis = ck.analysis;
             s.solver.load_state(ck.solver).map_err(|e| format!("resuming from {}: {e:#}", hello.resume_from.as_deref().unwrap_or("")))?;
             s.last = s.solver.diagnostics().map_err(|e| format!("diagnostics: {e:#}"))?;
         } else {
@@ -179,6 +167,7 @@ impl Session {
             scene: crate::scene::fingerprint::of(&self.scene.file),
             initial_water: self.initial_water,
             shift: self.shift,
+            analysis: self.analysis.clone(),
             solver: self.solver.save_state()?,
         })
     }

@@ -205,6 +205,11 @@ class Coupling:
         on the loaded scene continues both (scripts/hysteresis.py does)."""
         self._flags |= FLAG_CHECKPOINT
 
+    def reattach(self):
+        """Point the coupling at the bodies of a scene reloaded with ``O.load`` in this process
+        (same ids; the loaded scene keeps this coupling's engine)."""
+        self.bodies = [self.O.bodies[i] for i in self.ids]
+
     def frame(self):
         """Ask for a VTK frame of the fields (out_dir/frame_<step>.vti) with the next exchange."""
         self._flags |= FLAG_FRAME
