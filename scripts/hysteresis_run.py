@@ -49,18 +49,24 @@ def settle(O, triax, goal, log, what, max_iter=400000, chunk=1000):
                        f"{goal:.0f} Pa, unbalanced force {unbalanced:.3f})")
 
 
+def load_scene(O, path):
+    """``O.load(path)``; returns the loaded scene's triaxial controller (O.load makes new
+    engine objects, so references to the old ones go stale)."""
+    from yade.wrapper import TriaxialStressController
+    O.load(path)
+    return next(e for e in O.engines if isinstance(e, TriaxialStressController))
+
+
 def resume_sample(O, opts, log):
     """The sample and path state saved by ``Run.checkpoint`` in ``opts.out``."""
     import json
 
-    from yade.wrapper import TriaxialStressController
     with open(os.path.join(opts.out, "checkpoint.json")) as f:
         state = json.load(f)
-    O.load(os.path.join(opts.out, "checkpoint.yade.gz"))
+    triax = load_scene(O, os.path.join(opts.out, "checkpoint.yade.gz"))
     if O.iter != state["iter"]:
         raise RuntimeError(f"checkpoint.yade.gz is at DEM iteration {O.iter}, checkpoint.json at {state['iter']}: "
                            "they are not from the same checkpoint")
-    triax = next(e for e in O.engines if isinstance(e, TriaxialStressController))
     log(f"resuming {opts.out} at point {state['points']} ({state['phase']}, Sr {state['sr']:.3f}), DEM iteration {O.iter}")
     return Sample(O, state["spheres"], state["walls"], triax), state
 
@@ -361,9 +367,7 @@ class Run:
         # Go on from the saved scene itself, as a resumed run does: O.save leaves out part of
         # the engines' state (the triaxial controller's memory of its wall moves), so without
         # this the run that goes through and the one resumed here would part.
-        from yade.wrapper import TriaxialStressController
-        self.O.load(path)
-        self.sample.triax = next(e for e in self.O.engines if isinstance(e, TriaxialStressController))
+        self.sample.triax = load_scene(self.O, path)
         self.coupling.reattach()
         state = {"origin": self.origin, "scene": self.scene, "points": self.points,
                  "phase": self.phase, "sr": self.sr, "wall_s": time.time() - self.started, "vtk_left": self.vtk_left,

@@ -5,6 +5,11 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Mach number of a lattice speed (c_s^2 = 1/3 for every hydrodynamic lattice we allow).
+pub fn mach(speed_lu: f64) -> f64 {
+    speed_lu * 3f64.sqrt()
+}
+
 /// Which velocity set a distribution uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Hash)]
 #[serde(rename_all = "UPPERCASE")]

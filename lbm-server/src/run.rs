@@ -16,9 +16,10 @@
 //! grains.csv up to its step, exactly as the uninterrupted run would have gone on.
 
 use crate::backend::{make_solver, Backend};
+use crate::lattice::mach;
 use crate::output::grains::{GrainTable, GrainsCsv};
 use crate::output::history::History;
-use crate::output::si::{mach, SiDiagnostics};
+use crate::output::si::SiDiagnostics;
 use crate::output::summary::{write_summary, Summary, Termination};
 use crate::output::vtk::write_vti;
 use crate::scene::Scene;

@@ -10,7 +10,9 @@
 
 use crate::backend::{make_solver, Backend};
 use crate::grid::{profile, Dims, Setup};
+use crate::lattice::mach;
 use crate::physics::params::{Collision, LatticeParams, ViscosityBlend};
+use crate::scene::validate::SIGMA_LU_MAX;
 use serde::Serialize;
 
 /// One point of the map.
@@ -52,7 +54,6 @@ pub fn stays_stable(tau_water: f64, tau_air: f64, sigma: f64, steps: u64, backen
         })
         .collect();
     let mut s = make_solver(&Setup::new(dims, params, phi), backend)?;
-    let cs = (1.0f64 / 3.0).sqrt();
     // Look every 50 steps: a blow-up grows by orders of magnitude within a few steps.
     let mut done = 0;
     while done < steps {
@@ -60,7 +61,7 @@ pub fn stays_stable(tau_water: f64, tau_air: f64, sigma: f64, steps: u64, backen
         s.advance(n)?;
         done += n;
         let d = s.diagnostics()?;
-        if d.nonfinite > 0 || d.max_speed.is_nan() || d.max_speed >= MACH_LIMIT * cs {
+        if d.nonfinite > 0 || d.max_speed.is_nan() || mach(d.max_speed) >= MACH_LIMIT {
             return Ok(false);
         }
     }
@@ -70,7 +71,7 @@ pub fn stays_stable(tau_water: f64, tau_air: f64, sigma: f64, steps: u64, backen
 /// The largest stable sigma_lu at (tau_water, tau_air), by bisection in log sigma.
 pub fn sigma_limit(tau_water: f64, tau_air: f64, steps: u64, backend: Backend) -> anyhow::Result<StabilityRow> {
     let t = std::time::Instant::now();
-    let (mut lo, mut hi) = (1e-5f64, 0.1f64);
+    let (mut lo, mut hi) = (1e-5f64, SIGMA_LU_MAX);
     let mut runs = 1;
     let unstable = if stays_stable(tau_water, tau_air, hi, steps, backend)? {
         None
@@ -114,7 +115,7 @@ pub fn format_table(rows: &[StabilityRow]) -> String {
     let mut s =
         String::from("| tau_water | tau_air | largest stable sigma_lu | smallest unstable | runs | s |\n|---|---|---|---|---|---|\n");
     for r in rows {
-        let un = r.sigma_unstable.map_or("> 0.1".to_string(), |v| format!("{v:.3e}"));
+        let un = r.sigma_unstable.map_or(format!("> {SIGMA_LU_MAX}"), |v| format!("{v:.3e}"));
         s.push_str(&format!("| {} | {:.4} | {:.3e} | {un} | {} | {:.1} |\n", r.tau_water, r.tau_air, r.sigma_stable, r.runs, r.seconds));
     }
     s

@@ -1,6 +1,7 @@
 //! Whole-domain diagnostics converted to SI: one row of the history, and the final state
 //! in the summary. Field names carry their unit; `_rel` and `mach` are dimensionless.
 
+use crate::lattice::mach;
 use crate::solver::Diagnostics;
 use crate::units::{Quantity, Units};
 use serde::Serialize;
@@ -57,9 +58,4 @@ impl SiDiagnostics {
             nonfinite_nodes: d.nonfinite,
         }
     }
-}
-
-/// Mach number of a lattice speed (c_s^2 = 1/3 for every hydrodynamic lattice we allow).
-pub fn mach(speed_lu: f64) -> f64 {
-    speed_lu * 3f64.sqrt()
 }

@@ -11,6 +11,7 @@
 
 use super::error::SceneError;
 use super::geometry::Geometry;
+use crate::lattice::mach;
 use crate::physics::params::LatticeParams;
 use crate::units::Units;
 
@@ -73,19 +74,15 @@ pub const SIGMA_MARGIN: f64 = 0.5;
 /// log(tau - 1/2) and log(sigma) between measured points and held at the edges; None where
 /// the map says nothing (no map, or a viscosity ratio outside it).
 pub fn sigma_limit(tau_water: f64, tau_air: f64) -> Option<f64> {
-    let ratio = (tau_air - 0.5) / (tau_water - 0.5);
-    let along = |row: &[(f64, f64)]| -> Option<f64> { interpolate(row, (tau_water - 0.5).ln()) };
-    let rows: Vec<(f64, f64)> = SIGMA_MAP.iter().filter_map(|(r, row)| along(row).map(|s| (r.ln(), s))).collect();
-    if rows.is_empty() {
-        return None;
-    }
-    let lo = rows.first().map(|r| r.0)?;
-    let hi = rows.last().map(|r| r.0)?;
+    let ratio = ((tau_air - 0.5) / (tau_water - 0.5)).ln();
+    let rows: Vec<(f64, f64)> =
+        SIGMA_MAP.iter().filter_map(|(r, row)| interpolate(row, (tau_water - 0.5).ln()).map(|s| (r.ln(), s))).collect();
+    let (lo, hi) = (rows.first()?.0, rows.last()?.0);
     // Outside the measured viscosity ratios (beyond a factor 2) the map does not speak.
-    if ratio.ln() < lo - 2f64.ln() || ratio.ln() > hi + 2f64.ln() {
+    if ratio < lo - 2f64.ln() || ratio > hi + 2f64.ln() {
         return None;
     }
-    interpolate_log(&rows, ratio.ln())
+    interpolate_log(&rows, ratio)
 }
 
 /// Linear interpolation in x of ln(sigma), held at the ends; points (tau_water, sigma).
@@ -129,8 +126,8 @@ pub fn surface_tension(p: &LatticeParams) -> Result<(), SceneError> {
     Ok(())
 }
 
-/// An upper bound on the speed (lu/step) that accelerations `accel` (lu, per unit mass) and
-/// force densities `force` (lu, per unit volume) give the fluid within `steps`: per axis, a
+/// An upper bound on the speed (lu/step) that the accelerations (`p.accel`, per unit mass) and
+/// force densities (`p.force_density`, per unit volume) give the fluid within `steps`: per axis, a
 /// fall over the box height when walls close that axis, else free acceleration, capped by a
 /// slit flow a H^2 / (8 nu) when walls or grains confine the cross-section (H: the smallest
 /// perpendicular extent). Each phase is taken at its own density and viscosity.
@@ -138,7 +135,7 @@ pub fn driven_speed(p: &LatticeParams, geo: &Geometry, steps: u64, grains: bool)
     let walls = |a: usize| geo.materials[a][0].is_some();
     let len = |a: usize| geo.fluid_nodes[a] as f64;
     let t = steps as f64;
-    // (acceleration, kinematic viscosity) of each phase.
+    // (density, kinematic viscosity) of each phase.
     let phases = [(p.rho_l, (p.tau_l - 0.5) / 3.0), (p.rho_g, (p.tau_g - 0.5) / 3.0)];
     let mut u2 = 0.0;
     for a in 0..3 {
@@ -151,9 +148,9 @@ pub fn driven_speed(p: &LatticeParams, geo: &Geometry, steps: u64, grains: bool)
             let along = if walls(a) {
                 (acc * t).min((2.0 * acc * len(a)).sqrt())
             } else {
-                let confined: Vec<f64> = (0..3).filter(|&b| b != a && (walls(b) || grains)).map(len).collect();
-                let cap = confined.iter().copied().fold(f64::INFINITY, f64::min);
-                acc * t.min(cap * cap / (8.0 * nu))
+                // The narrowest confined cross-section (infinite when nothing confines it).
+                let h = (0..3).filter(|&b| b != a && (walls(b) || grains)).map(len).fold(f64::INFINITY, f64::min);
+                acc * t.min(h * h / (8.0 * nu))
             };
             u = u.max(along);
         }
@@ -164,10 +161,9 @@ pub fn driven_speed(p: &LatticeParams, geo: &Geometry, steps: u64, grains: bool)
 
 /// Refuse body forces that would drive the fluid past the Mach guard within the run.
 pub fn body_forces(p: &LatticeParams, geo: &Geometry, units: &Units, steps: u64, max_mach: f64, grains: bool) -> Result<(), SceneError> {
-    let cs = (1.0f64 / 3.0).sqrt();
-    let limit = max_mach * cs;
+    // The same comparison as the run's Mach guard (run::check_guards).
     let u = driven_speed(p, geo, steps, grains);
-    if u <= limit {
+    if mach(u) <= max_mach {
         return Ok(());
     }
     // The largest factor on both forces that keeps the bound under the guard (the bound is
@@ -176,7 +172,7 @@ pub fn body_forces(p: &LatticeParams, geo: &Geometry, units: &Units, steps: u64,
     let (mut lo, mut hi) = (0.0f64, 1.0f64);
     for _ in 0..60 {
         let mid = 0.5 * (lo + hi);
-        if driven_speed(&scaled(mid), geo, steps, grains) <= limit {
+        if mach(driven_speed(&scaled(mid), geo, steps, grains)) <= max_mach {
             lo = mid;
         } else {
             hi = mid;
@@ -197,7 +193,7 @@ pub fn body_forces(p: &LatticeParams, geo: &Geometry, units: &Units, steps: u64,
             "the body forces would drive the fluid to about {:.3e} m/s (Mach {:.2}) by the end of the run, above guards.max_mach \
              = {max_mach}, so the guard would stop it; weaken them, run fewer steps, or confine the flow (walls, grains)",
             units.velocity_m_s(u),
-            u / cs
+            mach(u)
         ),
     ))
 }

@@ -455,7 +455,7 @@ impl Session {
             fluid_time_s: self.t0_s + self.solver.step_count() as f64 * u.dt_s,
             water_volume_m3: u.volume_m3(d.water_volume),
             water_change_rel: if self.initial_water > 0.0 { d.conserved_water() / self.initial_water - 1.0 } else { 0.0 },
-            max_mach: crate::output::si::mach(d.max_speed),
+            max_mach: crate::lattice::mach(d.max_speed),
             shift_pending_lu: self.shift.left,
             water_shifted_m3: u.volume_m3(self.shifted_now),
             ..Default::default()

@@ -92,7 +92,7 @@ class Coupling:
             raise LbmdemError("no sphere bodies to couple")
         self.O = O
         self.ids = ids
-        self.bodies = [O.bodies[i] for i in ids]
+        self.reattach()
         self.diagnostics_every = diagnostics_every
         self.exchanges = 0
         self.last = None
