@@ -10,6 +10,7 @@
 
 mod common;
 
+use common::pair::{CENTRES, RADIUS, SCENE as FLUID};
 use protocol::handshake::{Accepted, GrainSpec, Hello, Layout};
 use protocol::peer::{session_leftovers, PeerState};
 use protocol::transport::{no_hook, ClientLink};
@@ -20,26 +21,6 @@ use std::time::{Duration, Instant};
 
 const SERVER: &str = env!("CARGO_BIN_EXE_lbm-server");
 const DX: f64 = 10e-6;
-
-/// 32 x 24 x 24 periodic nodes, two grains of 6 lu with a 2 lu gap and water between.
-const FLUID: &str = concat!(
-    r#"
-[domain]
-size_m = [320e-6, 240e-6, 240e-6]
-dx_m = 10e-6
-[[water]]
-shape = "sphere"
-centre_m = [160e-6, 120e-6, 120e-6]
-radius_m = 50e-6
-kind = "drop"
-[[materials]]
-contact_angle_deg = 25
-"#,
-    include_str!("../../scenes/fragments/water_air_10um.toml")
-);
-
-const CENTRES: [[f64; 3]; 2] = [[95e-6, 120e-6, 120e-6], [225e-6, 120e-6, 120e-6]];
-const RADIUS: f64 = 60e-6;
 
 fn session(tag: &str) -> String {
     format!("serve-{tag}-{}", std::process::id())

@@ -7,9 +7,12 @@
 //! - `peer`: whether the other end's node is alive and its process runs (stalls).
 //! - `transport`: both ends over iceoryx2, with event-driven waits, deadlines and dead-peer
 //!   detection.
+//! - `client`: the DEM end of a whole session (start the server, hello, exchanges, close),
+//!   shared by the Python module and the C interface (protocol/capi).
 //!
 //! docs/protocol.md describes the same for implementers of another DEM code.
 
+pub mod client;
 pub mod codec;
 pub mod error;
 pub mod handshake;

@@ -1,25 +1,22 @@
-//! `lbmdem.Bridge`: one coupled session seen from Python. It owns the `lbm-server serve`
-//! child (spawned with this process as `--parent-pid`, so it dies with YADE), the iceoryx2
-//! client link, and the session's bookkeeping (grain order, sequence numbers, clock).
+//! `lbmdem.Bridge`: one coupled session seen from Python, over `protocol::client::Client`
+//! (which owns the `lbm-server serve` child, the iceoryx2 link and the session's
+//! bookkeeping, and is the same for the C interface). This file converts Python values and
+//! errors.
 //!
 //! Every wait runs with the GIL released. Between wait slices (100 ms) it re-takes the GIL
 //! only to let Python run its signal handlers (Ctrl-C raises KeyboardInterrupt as usual;
-//! iceoryx2 installs no handler of its own here) and checks that the server process is
-//! still running; a server that died raises `LbmdemError` with its exit status and the
-//! end of its log.
+//! iceoryx2 installs no handler of its own here); the client checks there that the server
+//! process is still running, and a server that died raises `LbmdemError` with its exit
+//! status and the end of its log.
 
 use crate::LbmdemError;
-use protocol::handshake::{Accepted, GrainSpec, Hello};
-use protocol::peer::node_state;
-use protocol::transport::ClientLink;
-use protocol::wire::{Command as WireCommand, GrainState, Status, StepHeader};
+use protocol::client::{grain_specs, new_session, seconds, Client, ClientError, Exchange, Launch};
+use protocol::handshake::Hello;
 use protocol::ProtocolError;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// A Python dict of `key => value` pairs (each value converted by pyo3); `?` on failure.
@@ -31,68 +28,30 @@ macro_rules! py_dict {
     }};
 }
 
-/// Bytes of the server log quoted in an error.
-const LOG_TAIL: usize = 2000;
+/// The wait hook: lets Python run its signal handlers; a handler's exception (Ctrl-C's
+/// KeyboardInterrupt, ...) is kept in `signal` and ends the wait.
+fn check_signals(signal: &mut Option<PyErr>) -> Result<(), ProtocolError> {
+    if let Err(e) = Python::attach(|py| py.check_signals()) {
+        *signal = Some(e);
+        return Err(ProtocolError::Interrupted);
+    }
+    Ok(())
+}
 
-fn tail(path: &PathBuf) -> String {
-    match std::fs::read(path) {
-        Ok(b) => {
-            let start = b.len().saturating_sub(LOG_TAIL);
-            let text = String::from_utf8_lossy(&b[start..]).trim().to_string();
-            if text.is_empty() {
-                "(its log is empty)".into()
-            } else {
-                format!("its log {} ends with:\n{text}", path.display())
-            }
-        }
-        Err(_) => format!("(no log at {})", path.display()),
+/// The Python exception for a failed session call: the signal's own exception for an
+/// interrupt, else `LbmdemError` with the client's message.
+fn raise(e: ClientError, signal: Option<PyErr>) -> PyErr {
+    match (e, signal) {
+        (ClientError::Interrupted, Some(py_err)) => py_err,
+        (e, _) => LbmdemError::new_err(e.to_string()),
     }
 }
 
-/// A fresh session id: this process and a clock reading.
-fn new_session() -> String {
-    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
-    format!("yade-{}-{nanos:x}", std::process::id())
+fn lbmdem_err(e: ClientError) -> PyErr {
+    LbmdemError::new_err(e.to_string())
 }
 
-/// Flat [x0, y0, z0, x1, ...] from a Python sequence, checked to hold 3 n numbers.
-fn flat3(name: &str, v: Vec<f64>, n: usize) -> PyResult<Vec<f64>> {
-    if v.len() != 3 * n {
-        return Err(LbmdemError::new_err(format!(
-            "{name}: {} numbers for {n} grains (3 per grain expected); the grain set cannot change during a session",
-            v.len()
-        )));
-    }
-    Ok(v)
-}
-
-/// The state shared with the wait hook, which runs without the GIL.
-struct Watch {
-    child: Option<Child>,
-    log: PathBuf,
-    /// A Python exception (KeyboardInterrupt, ...) raised by a signal handler while waiting.
-    signal: Option<PyErr>,
-}
-
-impl Watch {
-    fn check(&mut self) -> Result<(), ProtocolError> {
-        if let Err(e) = Python::attach(|py| py.check_signals()) {
-            self.signal = Some(e);
-            return Err(ProtocolError::Interrupted);
-        }
-        if let Some(c) = self.child.as_mut() {
-            if let Ok(Some(status)) = c.try_wait() {
-                return Err(ProtocolError::PeerGone {
-                    peer: "lbm-server",
-                    detail: format!("the server process exited ({status}); {}", tail(&self.log)),
-                });
-            }
-        }
-        Ok(())
-    }
-}
-
-/// One coupled session with `lbm-server serve`.
+/// One coupled session with `lbm-server serve` (protocol::client::Client).
 ///
 /// `Bridge(scene_toml, ids, radii, positions, ...)` spawns the server, sends the hello and
 /// waits for it to accept (the scene is validated and the GPU set up there). Positions,
@@ -100,60 +59,13 @@ impl Watch {
 /// order of `ids`, which stays the order of every exchange.
 #[pyclass(module = "lbmdem._native")]
 pub struct Bridge {
-    link: Option<ClientLink>,
-    watch: Arc<Mutex<Watch>>,
-    accepted: Accepted,
-    ids: Vec<u64>,
-    radii: Vec<f64>,
-    sequence: u64,
-    step_timeout: Option<Duration>,
+    client: Client,
     #[pyo3(get)]
     session: String,
     #[pyo3(get)]
     server_pid: u32,
     #[pyo3(get)]
     log_path: PathBuf,
-}
-
-impl Bridge {
-    fn lock(&self) -> std::sync::MutexGuard<'_, Watch> {
-        self.watch.lock().unwrap_or_else(|p| p.into_inner())
-    }
-
-    /// Turn a transport error into the Python exception to raise (the signal's own
-    /// exception for an interrupt), closing the session: after it nothing is certain.
-    fn fail(&mut self, e: ProtocolError, during: &str) -> PyErr {
-        let signal = self.lock().signal.take();
-        // The server is dead, failing, or busy with the interval we gave up on: no grace.
-        self.shutdown(Duration::ZERO);
-        match (e, signal) {
-            (ProtocolError::Interrupted, Some(py_err)) => py_err,
-            (e, _) => LbmdemError::new_err(format!("{during}: {e}")),
-        }
-    }
-
-    /// Say goodbye (if still connected), give the server `grace` to exit, then kill it.
-    fn shutdown(&mut self, grace: Duration) {
-        if let Some(mut link) = self.link.take() {
-            let _ = link.goodbye("lbmdem closed the session", grace);
-        }
-        let mut w = self.lock();
-        if let Some(mut c) = w.child.take() {
-            let t = Instant::now();
-            while t.elapsed() < grace {
-                if let Ok(Some(_)) = c.try_wait() {
-                    break;
-                }
-                std::thread::sleep(Duration::from_millis(10));
-            }
-            if let Ok(None) = c.try_wait() {
-                let _ = c.kill();
-                let _ = c.wait();
-                // Its node is dead now: remove its stale shared memory.
-                let _ = node_state(&protocol::names::server_node(&self.session));
-            }
-        }
-    }
 }
 
 #[pymethods]
@@ -187,67 +99,20 @@ impl Bridge {
         log_path: Option<PathBuf>,
         resume: Option<PathBuf>,
     ) -> PyResult<Self> {
-        let n = ids.len();
-        if radii.len() != n {
-            return Err(LbmdemError::new_err(format!("{} radii for {n} ids", radii.len())));
-        }
-        let positions = flat3("positions", positions, n)?;
-        let velocities = flat3("velocities", velocities.unwrap_or_else(|| vec![0.0; 3 * n]), n)?;
-        let omegas = flat3("angular_velocities", angular_velocities.unwrap_or_else(|| vec![0.0; 3 * n]), n)?;
-        let materials = materials.unwrap_or_else(|| vec![0; n]);
-        if materials.len() != n {
-            return Err(LbmdemError::new_err(format!("{} materials for {n} ids", materials.len())));
-        }
-        for (name, t) in [("hello_timeout", Some(hello_timeout)), ("step_timeout", step_timeout)] {
-            if let Some(t) = t {
-                if !(t > 0.0 && t.is_finite()) {
-                    return Err(LbmdemError::new_err(format!("{name} must be a positive number of seconds, got {t}")));
-                }
-            }
-        }
-        let session = session.unwrap_or_else(new_session);
-        protocol::names::check_session(&session).map_err(|e| LbmdemError::new_err(e.to_string()))?;
+        let grains = grain_specs(&ids, &radii, materials.as_deref(), &positions, velocities.as_deref(), angular_velocities.as_deref())
+            .map_err(lbmdem_err)?;
+        let hello_timeout = seconds("hello_timeout", hello_timeout).map_err(lbmdem_err)?;
+        let step_timeout = step_timeout.map(|t| seconds("step_timeout", t)).transpose().map_err(lbmdem_err)?;
+        let session = session.unwrap_or_else(|| new_session("lbmdem"));
         let exe = match server {
             Some(p) => p,
             None => crate::server_path(py)?,
         };
-        protocol::transport::quiet_logs();
-        // Our node first, so that the server can watch it from its first look.
-        let mut link = ClientLink::open(&session).map_err(|e| LbmdemError::new_err(format!("opening the session: {e}")))?;
-        let log = match (log_path, &out_dir) {
-            (Some(p), _) => p,
-            (None, Some(d)) => {
-                std::fs::create_dir_all(d).map_err(|e| LbmdemError::new_err(format!("cannot create {}: {e}", d.display())))?;
-                d.join("server.log")
-            }
-            (None, None) => std::env::temp_dir().join(format!("lbmdem-{session}.log")),
+        let log = match log_path {
+            Some(p) => p,
+            None => Launch::default_log(out_dir.as_deref(), &session).map_err(lbmdem_err)?,
         };
-        // A resumed session appends to the log of the run it continues.
-        let log_file =
-            if resume.is_some() { std::fs::OpenOptions::new().create(true).append(true).open(&log) } else { std::fs::File::create(&log) }
-                .map_err(|e| LbmdemError::new_err(format!("cannot write {}: {e}", log.display())))?;
-        let log_err = log_file.try_clone().map_err(|e| LbmdemError::new_err(e.to_string()))?;
-        let mut cmd = Command::new(&exe);
-        cmd.args(["serve", "--session", &session, "--parent-pid", &std::process::id().to_string()])
-            .args(["--hello-timeout-s", &hello_timeout.to_string()])
-            .stdin(Stdio::null())
-            .stdout(log_file)
-            .stderr(log_err);
-        if let Some(b) = &backend {
-            cmd.args(["--backend", b]);
-        }
-        let child = cmd.spawn().map_err(|e| LbmdemError::new_err(format!("cannot start {}: {e}", exe.display())))?;
-        let server_pid = child.id();
-        let grains = (0..n)
-            .map(|i| GrainSpec {
-                id: ids[i],
-                radius_m: radii[i],
-                material: materials[i],
-                position_m: [positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]],
-                velocity_m_s: [velocities[3 * i], velocities[3 * i + 1], velocities[3 * i + 2]],
-                angular_velocity_rad_s: [omegas[3 * i], omegas[3 * i + 1], omegas[3 * i + 2]],
-            })
-            .collect();
+        let launch = Launch { exe, log, append_log: resume.is_some(), backend, hello_timeout, step_timeout };
         let who = client.unwrap_or_else(|| format!("lbmdem {}", env!("CARGO_PKG_VERSION")));
         let mut hello = Hello::new(&session, &who, scene_toml, grains);
         hello.scene_dir = scene_dir.map(|p| p.display().to_string());
@@ -255,53 +120,10 @@ impl Bridge {
         hello.start_time_s = start_time;
         hello.origin_m = origin;
         hello.resume_from = resume.map(|p| p.display().to_string());
-        let watch = Arc::new(Mutex::new(Watch { child: Some(child), log: log.clone(), signal: None }));
-        let w = watch.clone();
-        let deadline = Duration::from_secs_f64(hello_timeout);
-        let result = py.detach(|| {
-            let mut hook = || w.lock().unwrap_or_else(|p| p.into_inner()).check();
-            link.handshake(&hello, deadline, &mut hook)
-        });
-        let mut bridge = Bridge {
-            link: Some(link),
-            watch,
-            accepted: Accepted {
-                protocol_version: 0,
-                server: String::new(),
-                session_key: 0,
-                dx_m: 0.0,
-                dt_s: 0.0,
-                lattice: [0; 3],
-                origin_m: origin,
-                size_m: [0.0; 3],
-                periodic: [false; 3],
-                grains: 0,
-                memory_bytes: 0,
-            },
-            ids,
-            radii,
-            sequence: 0,
-            step_timeout: step_timeout.map(Duration::from_secs_f64),
-            session,
-            server_pid,
-            log_path: log,
-        };
-        match result {
-            Ok(a) => {
-                bridge.accepted = a;
-                Ok(bridge)
-            }
-            Err(e) => {
-                let log = bridge.log_path.clone();
-                let err = bridge.fail(e, "lbm-server did not accept the session");
-                // A refusal's reason says it all; other failures also quote the server's log.
-                if !err.is_instance_of::<LbmdemError>(py) || err.to_string().contains("refused the session") {
-                    Err(err)
-                } else {
-                    Err(LbmdemError::new_err(format!("{}; {}", err.value(py), tail(&log))))
-                }
-            }
-        }
+        let mut signal = None;
+        let opened = py.detach(|| Client::open(launch, hello, &mut || check_signals(&mut signal)));
+        let client = opened.map_err(|e| raise(e, signal))?;
+        Ok(Bridge { session: client.session().to_string(), server_pid: client.server_pid(), log_path: client.log_path().into(), client })
     }
 
     /// Exchange once: send the states at DEM time `time` (s) for an interval of `advance`
@@ -327,49 +149,14 @@ impl Bridge {
         shift: f64,
     ) -> PyResult<(Vec<f64>, Vec<f64>, Bound<'py, PyDict>)> {
         let started = Instant::now();
-        let n = self.ids.len();
-        if self.link.is_none() {
-            return Err(LbmdemError::new_err(format!("session {} is closed", self.session)));
-        }
         if !shift.is_finite() {
             return Err(PyValueError::new_err(format!("shift = {shift} lattice units is not finite")));
         }
-        let command = if shift < 0.0 {
-            WireCommand::Evaporate
-        } else if shift > 0.0 {
-            WireCommand::Condense
-        } else {
-            WireCommand::None
-        };
-        let p = flat3("positions", positions, n)?;
-        let v = flat3("velocities", velocities, n)?;
-        let w = flat3("angular_velocities", angular_velocities, n)?;
-        let header = StepHeader {
-            session_key: self.accepted.session_key,
-            sequence: self.sequence + 1,
-            dem_iteration,
-            time_s: time,
-            advance_s: advance,
-            command: command as u32,
-            flags,
-            command_amount: shift.abs(),
-            grain_count: n as u64,
-        };
-        let (ids, radii) = (&self.ids, &self.radii);
-        let watch = self.watch.clone();
-        let deadline = self.step_timeout;
-        let link = self.link.as_mut().expect("checked above");
+        let x = Exchange { time_s: time, advance_s: advance, shift_lu: shift, flags, dem_iteration };
+        let mut signal = None;
+        let client = &mut self.client;
         let result = py.detach(|| {
-            let state = |i: usize| GrainState {
-                id: ids[i],
-                position: [p[3 * i], p[3 * i + 1], p[3 * i + 2]],
-                velocity: [v[3 * i], v[3 * i + 1], v[3 * i + 2]],
-                angular_velocity: [w[3 * i], w[3 * i + 1], w[3 * i + 2]],
-                radius: radii[i],
-            };
-            link.step(&header, state)?;
-            let mut hook = || watch.lock().unwrap_or_else(|p| p.into_inner()).check();
-            link.wait_reply(deadline, &mut hook, |h, loads| {
+            client.exchange(&x, &positions, &velocities, &angular_velocities, &mut || check_signals(&mut signal), |loads| {
                 let mut f = Vec::with_capacity(3 * loads.len());
                 let mut t = Vec::with_capacity(3 * loads.len());
                 let mut wet = Vec::with_capacity(loads.len());
@@ -378,35 +165,10 @@ impl Bridge {
                     t.extend_from_slice(&l.torque);
                     wet.push(l.wetted_fraction);
                 }
-                (*h, f, t, wet)
+                (f, t, wet)
             })
         });
-        let (h, f, t, wet) = match result {
-            Ok(r) => r,
-            Err(e) => return Err(self.fail(e, &format!("exchange {} (DEM iteration {dem_iteration})", header.sequence))),
-        };
-        if h.status != Status::Ok as u32 {
-            if let Some(link) = self.link.as_mut() {
-                link.acknowledge_error();
-            }
-            let msg = h.message_text();
-            self.link = None;
-            self.shutdown(Duration::from_secs(5));
-            return Err(LbmdemError::new_err(format!("lbm-server stopped the session: {msg}")));
-        }
-        if h.session_key != header.session_key || h.sequence != header.sequence || f.len() != 3 * n {
-            let msg = format!(
-                "reply {} of session key {} with {} loads does not answer request {} of key {} with {n} grains",
-                h.sequence,
-                h.session_key,
-                f.len() / 3,
-                header.sequence,
-                header.session_key
-            );
-            self.shutdown(Duration::from_secs(1));
-            return Err(LbmdemError::new_err(msg));
-        }
-        self.sequence = header.sequence;
+        let (h, (f, t, wet)) = result.map_err(|e| raise(e, signal))?;
         // The names docs/protocol.md and yade-plugin/README.md give the info dict (SI units).
         let info = py_dict!(py, {
             "sequence" => h.sequence,
@@ -446,7 +208,7 @@ impl Bridge {
 
     /// End the session: goodbye, then wait (up to 10 s) for the server to exit.
     fn close(&mut self) {
-        self.shutdown(Duration::from_secs(10));
+        self.client.shutdown(Duration::from_secs(10));
     }
 
     fn __enter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
@@ -455,72 +217,66 @@ impl Bridge {
 
     #[pyo3(signature = (*_args))]
     fn __exit__(&mut self, _args: &Bound<'_, pyo3::types::PyTuple>) -> bool {
-        self.shutdown(Duration::from_secs(10));
+        self.client.shutdown(Duration::from_secs(10));
         false
     }
 
     /// Whether the session is open (no error, not closed).
     #[getter]
     fn is_open(&self) -> bool {
-        self.link.is_some()
+        self.client.is_open()
     }
 
     #[getter]
     fn dx(&self) -> f64 {
-        self.accepted.dx_m
+        self.client.accepted().dx_m
     }
 
     /// LBM time step (s).
     #[getter]
     fn dt(&self) -> f64 {
-        self.accepted.dt_s
+        self.client.accepted().dt_s
     }
 
     #[getter]
     fn lattice(&self) -> [u64; 3] {
-        self.accepted.lattice
+        self.client.accepted().lattice
     }
 
     #[getter]
     fn size(&self) -> [f64; 3] {
-        self.accepted.size_m
+        self.client.accepted().size_m
     }
 
     #[getter]
     fn periodic(&self) -> [bool; 3] {
-        self.accepted.periodic
+        self.client.accepted().periodic
     }
 
     #[getter]
     fn server(&self) -> String {
-        self.accepted.server.clone()
+        self.client.accepted().server.clone()
     }
 
     #[getter]
     fn ids(&self) -> Vec<u64> {
-        self.ids.clone()
+        self.client.ids().to_vec()
     }
 
     #[getter]
     fn memory_bytes(&self) -> u64 {
-        self.accepted.memory_bytes
+        self.client.accepted().memory_bytes
     }
 
     fn __repr__(&self) -> String {
         format!(
             "Bridge(session={:?}, grains={}, lattice={:?}, dx={:e} m, dt={:e} s, {})",
             self.session,
-            self.ids.len(),
-            self.accepted.lattice,
-            self.accepted.dx_m,
-            self.accepted.dt_s,
-            if self.link.is_some() { "open" } else { "closed" }
+            self.client.ids().len(),
+            self.client.accepted().lattice,
+            self.client.accepted().dx_m,
+            self.client.accepted().dt_s,
+            if self.client.is_open() { "open" } else { "closed" }
         )
-    }
-}
-
-impl Drop for Bridge {
-    fn drop(&mut self) {
-        self.shutdown(Duration::from_secs(2));
     }
 }

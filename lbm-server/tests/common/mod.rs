@@ -10,6 +10,7 @@
 
 pub mod agreement;
 pub mod drive;
+pub mod pair;
 pub mod yade;
 
 use lbm_server::backend::{make_solver, Backend};

@@ -1,0 +1,195 @@
+//! The C interface (protocol/capi: liblbmdem_c.so and lbmdem.h) as a C DEM code uses it:
+//! the example protocol/capi/examples/pair.c is compiled here with the system's C compiler
+//! against the header and the library of this build, and run against this build's server.
+//!
+//! - fixed grains: the C code receives exactly the force of the standalone run of the same
+//!   scene (bit for bit, as YADE does in yade_e2e.rs), the bridge pulls each grain towards
+//!   the other, and the fluid clock stays within dt/2 of the DEM's;
+//! - free grains: the bridge pulls them together, with equal and opposite forces;
+//! - a server killed mid-run makes the C call fail within 5 s with the reason;
+//! - bad input (an unknown scene key, a missing server, a missing scene file) fails
+//!   `lbmdem_open` with a message that names it, before any fluid work.
+
+mod common;
+
+use common::pair::{CENTRES, RADIUS, SCENE};
+use common::yade::{output_within, repo};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const SERVER: &str = env!("CARGO_BIN_EXE_lbm-server");
+
+/// The folder of this build's liblbmdem_c.so: lbmdem-capi is a dev-dependency, so cargo
+/// has built it, as a dependency, into target/<profile>/deps beside this test.
+fn library_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable");
+    let dir = exe.parent().expect("target/<profile>/deps").to_path_buf();
+    assert!(dir.join("liblbmdem_c.so").is_file(), "no liblbmdem_c.so in {} (cargo build -p lbmdem-capi)", dir.display());
+    dir
+}
+
+/// pair.c compiled into `dir` (warnings are errors: the example is what users copy).
+fn build_example(dir: &Path) -> PathBuf {
+    let exe = dir.join("pair");
+    let lib = library_dir();
+    let o = Command::new("cc")
+        .args(["-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", "-I"])
+        .arg(repo().join("protocol/capi/include"))
+        .arg(repo().join("protocol/capi/examples/pair.c"))
+        .arg("-L")
+        .arg(&lib)
+        .arg("-llbmdem_c")
+        .arg(format!("-Wl,-rpath,{}", lib.display()))
+        .args(["-lm", "-o"])
+        .arg(&exe)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run cc ({e}): install a C compiler (apt-get install gcc)"));
+    assert!(o.status.success(), "pair.c does not compile:\n{}", String::from_utf8_lossy(&o.stderr));
+    exe
+}
+
+struct Example {
+    _dir: tempfile::TempDir,
+    exe: PathBuf,
+    scene: PathBuf,
+    csv: PathBuf,
+}
+
+fn example(scene: &str) -> Example {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let exe = build_example(dir.path());
+    let path = dir.path().join("scene.toml");
+    std::fs::write(&path, scene).expect("scene");
+    let csv = dir.path().join("pair.csv");
+    Example { _dir: dir, exe, scene: path, csv }
+}
+
+impl Example {
+    fn command(&self, args: &[&str]) -> Command {
+        let mut c = Command::new(&self.exe);
+        c.arg(&self.scene).arg(&self.csv).args(args).env("LBMDEM_SERVER", SERVER);
+        c.stdout(Stdio::piped()).stderr(Stdio::piped());
+        c
+    }
+
+    fn run(&self, args: &[&str]) -> Output {
+        let child = self.command(args).spawn().expect("spawn pair");
+        output_within(child, Duration::from_secs(300))
+    }
+
+    /// The CSV rows as numbers, by column name.
+    fn rows(&self) -> Vec<std::collections::HashMap<String, f64>> {
+        let text = std::fs::read_to_string(&self.csv).expect("pair.csv");
+        let mut lines = text.lines();
+        let head: Vec<String> = lines.next().expect("header").split(',').map(str::to_string).collect();
+        lines.map(|l| head.iter().cloned().zip(l.split(',').map(|v| v.parse::<f64>().expect("number"))).collect()).collect()
+    }
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn c_example_with_fixed_grains_gets_the_standalone_force_bit_for_bit() {
+    let ex = example(SCENE);
+    let o = ex.run(&["--fixed", "--iterations", "400", "--substeps", "20"]);
+    assert!(o.status.success(), "pair failed: {}", stderr(&o));
+    let rows = ex.rows();
+    assert_eq!(rows.len(), 20, "one row per exchange");
+    let last = rows.last().expect("rows");
+    let dt_lbm = last["fluid_time_s"] / last["lbm_steps_total"];
+    let dt_dem = 0.5 * RADIUS / (1e6f64 / 2600.0).sqrt();
+    for r in &rows {
+        let end = r["time_s"] + 20.0 * dt_dem;
+        assert!((r["fluid_time_s"] - end).abs() <= 0.5 * dt_lbm * (1.0 + 1e-9), "fluid clock {} vs DEM {end}", r["fluid_time_s"]);
+    }
+    // The grains sit where pair.c puts them by default: as common::pair::CENTRES.
+    assert!((last["gap_m"] - (CENTRES[1][0] - CENTRES[0][0] - 2.0 * RADIUS)).abs() < 1e-12);
+    let want = common::standalone_loads(SCENE, &CENTRES, RADIUS, last["lbm_steps_total"] as u64);
+    for i in 0..2 {
+        for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+            let got = last[&format!("f{axis}{i}")];
+            let w = want.force_n[i][a];
+            // %.17g in the CSV round-trips f64 exactly.
+            assert!(got == w, "grain {i} axis {axis}: C received {got:e} N, standalone {w:e} N");
+        }
+    }
+    assert!(last["fx0"] > 0.0 && last["fx1"] < 0.0, "the bridge pulls each grain towards the other");
+}
+
+#[test]
+fn c_example_with_free_grains_is_pulled_together_by_equal_and_opposite_forces() {
+    // The water books overcount for moving wet grains (docs/validation.md section 7), as in
+    // scripts/capillary_pair.py.
+    let ex = example(&format!("{SCENE}\n[guards]\nmax_mass_drift = 10\n"));
+    let o = ex.run(&["--iterations", "600", "--substeps", "20", "--gap", "10e-6"]);
+    assert!(o.status.success(), "pair failed: {}", stderr(&o));
+    let rows = ex.rows();
+    let gap0 = rows[0]["gap_m"];
+    // Measured: contact within 40 iterations, then the undamped contact spring rattles the
+    // pair at gaps of 1-3 um while the bridge holds it.
+    let closest = rows.iter().map(|r| r["gap_m"]).fold(f64::INFINITY, f64::min);
+    assert!(closest < 0.2 * gap0, "closest gap {closest:e} m from {gap0:e} m: not pulled together");
+    assert!(rows[5..].iter().all(|r| r["gap_m"] < 0.5 * gap0), "the bridge lets the pair go");
+    for r in &rows {
+        let (f0, f1) = (r["fx0"], r["fx1"]);
+        assert!(f0 > 0.0 && f1 < 0.0, "{f0:e} {f1:e}");
+        // Newton's third law through the fluid: the pair and its bridge are mirror images.
+        assert!((f0 + f1).abs() < 0.01 * f0, "{f0:e} + {f1:e}");
+    }
+}
+
+#[test]
+fn a_killed_server_fails_the_c_call_within_5_s_with_the_reason() {
+    let ex = example(SCENE);
+    let mut child = ex.command(&["--iterations", "100000000", "--fixed"]).spawn().expect("spawn pair");
+    // The program prints "server pid N" once the session is open.
+    let mut err = child.stderr.take().expect("stderr");
+    let mut seen = String::new();
+    let t = Instant::now();
+    let pid = loop {
+        use std::io::Read;
+        let mut buf = [0u8; 256];
+        let k = err.read(&mut buf).expect("read stderr");
+        assert!(k > 0 && t.elapsed() < Duration::from_secs(120), "pair ended before opening: {seen}");
+        seen.push_str(&String::from_utf8_lossy(&buf[..k]));
+        if let Some(rest) = seen.split("server pid ").nth(1).filter(|r| r.contains(',')) {
+            break rest.split(',').next().expect("pid").trim().to_string();
+        }
+    };
+    std::thread::sleep(Duration::from_millis(500));
+    let killed = Instant::now();
+    assert!(Command::new("kill").args(["-9", &pid]).status().expect("kill").success());
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("try_wait") {
+            break s;
+        }
+        assert!(killed.elapsed() < Duration::from_secs(5), "pair still runs 5 s after its server was killed");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut rest = String::new();
+    use std::io::Read;
+    err.read_to_string(&mut rest).expect("stderr");
+    assert!(!status.success(), "pair exited 0 without its server");
+    assert!(rest.contains("lbmdem_exchange") && rest.contains("the server process exited"), "stderr: {rest}");
+}
+
+#[test]
+fn bad_input_fails_lbmdem_open_with_a_message_that_names_it() {
+    let ex = example(&format!("{SCENE}\n[fluid_typo]\nx = 1\n"));
+    let o = ex.run(&["--fixed", "--iterations", "1"]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("lbmdem_open") && e.contains("fluid_typo"), "unknown key not named: {e}");
+
+    let ex = example(SCENE);
+    let o = ex.command(&["--fixed"]).env("LBMDEM_SERVER", "/nonexistent/lbm-server").output().expect("run");
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("LBMDEM_SERVER=/nonexistent/lbm-server is not an executable file"), "{}", stderr(&o));
+
+    // A scene that is neither TOML text nor a readable file.
+    let o = Command::new(&ex.exe).arg("/nonexistent/scene.toml").arg(&ex.csv).env("LBMDEM_SERVER", SERVER).output().expect("run");
+    assert!(stderr(&o).contains("cannot read the scene \"/nonexistent/scene.toml\""), "{}", stderr(&o));
+}
