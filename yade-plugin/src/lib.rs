@@ -1,8 +1,9 @@
 //! `lbmdem._native`: the Rust half of the `lbmdem` Python module (pyo3, abi3 >= 3.11).
 //!
 //! It holds `Bridge` (bridge.rs: one coupled session with `lbm-server serve` over
-//! iceoryx2), the protocol version, the error type, and the search for the `lbm-server`
-//! executable.
+//! iceoryx2), the protocol version, the error type, the search for the `lbm-server`
+//! executable and the reading of a scene: what every DEM module of the package
+//! (lbmdem.yade, lbmdem.lammps) shares.
 
 mod bridge;
 
@@ -31,6 +32,13 @@ pub(crate) fn server_path(py: Python<'_>) -> PyResult<PathBuf> {
     protocol::client::find_server(Some(&package_dir(py)?)).map_err(LbmdemError::new_err)
 }
 
+/// `(toml_text, scene_dir)` of a scene given as TOML text or as the path of a file
+/// (protocol::client::scene_text: text when it holds a line break or starts with `[`).
+#[pyfunction]
+fn scene_text(scene: &str) -> PyResult<(String, PathBuf)> {
+    protocol::client::scene_text(scene).map_err(|e| LbmdemError::new_err(e.to_string()))
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PROTOCOL_VERSION", protocol::PROTOCOL_VERSION)?;
@@ -40,6 +48,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("FLAG_ANALYSIS", protocol::wire::FLAG_ANALYSIS)?;
     m.add("FLAG_CHECKPOINT", protocol::wire::FLAG_CHECKPOINT)?;
     m.add_function(wrap_pyfunction!(server_path, m)?)?;
+    m.add_function(wrap_pyfunction!(scene_text, m)?)?;
     m.add_class::<bridge::Bridge>()?;
     Ok(())
 }

@@ -1,0 +1,69 @@
+"""Two sand grains joined by a water bridge, in LAMMPS, with the water computed by lbm-server.
+
+    python3 scripts/capillary_pair_lammps.py [--out DIR] [--iterations N] [--substeps M] [--every K]
+
+The same pair as scripts/capillary_pair.py does with YADE (scripts/pair_setup.py: radius
+60 um, gap 40 um, contact angle 25 deg, the same material, contact stiffness and time step),
+with LAMMPS owning the grains: `gran/hooke/history` with YADE's normal and tangential
+stiffness and no damping, `fix nve/sphere`. `lbmdem.lammps.couple` starts lbm-server
+itself, sends it the grains every M timesteps and adds the capillary force and torque to
+each. Writes DIR/pair.csv with capillary_pair.py's rows (every K timesteps: the last exchange's
+state and the loads it gave), so the two compare row by row, and the server's history.csv, grains.csv and server.log in DIR
+(default out/capillary_pair_lammps). Runs with Debian's python3 (python3-lammps).
+"""
+
+import argparse
+import csv
+import math
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from pair_setup import DENSITY, DT, FRICTION, KN, KS, PAIR_COLUMNS, R, SCENE, centres, pair_row  # noqa: E402
+
+from lbmdem.lammps import couple, open_lammps  # noqa: E402
+
+p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+p.add_argument("--out", default="out/capillary_pair_lammps")
+p.add_argument("--iterations", type=int, default=400, help="LAMMPS timesteps")
+p.add_argument("--substeps", type=int, default=1, help="timesteps per exchange")
+p.add_argument("--every", type=int, default=10, help="timesteps between pair.csv rows")
+args = p.parse_args()
+
+lmp = open_lammps(["-log", "none", "-screen", "none"])
+(x0, y0, z0), (x1, y1, z1) = centres()
+lmp.commands_string(f"""
+units si
+atom_style sphere
+atom_modify map array
+boundary p p p
+comm_modify vel yes
+region box block 0 480e-6 0 400e-6 0 240e-6
+create_box 1 box
+create_atoms 1 single {x0!r} {y0!r} {z0!r}
+create_atoms 1 single {x1!r} {y1!r} {z1!r}
+set type 1 diameter {2 * R!r}
+set type 1 density {DENSITY!r}
+pair_style gran/hooke/history {KN!r} {KS!r} 0 0 {math.tan(FRICTION)!r} 0
+pair_coeff * *
+neighbor {0.1 * R!r} bin
+fix integrate all nve/sphere
+timestep {DT!r}
+""")
+os.makedirs(args.out, exist_ok=True)
+coupling = couple(lmp, SCENE, substeps=args.substeps, out_dir=args.out, diagnostics_every=10)
+print(f"coupled: {coupling.bridge}", flush=True)
+ids = coupling.ids
+with open(os.path.join(args.out, "pair.csv"), "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(PAIR_COLUMNS)
+    for _ in range(0, args.iterations, args.every):
+        coupling.run(args.every)
+        row = pair_row(coupling, ids[0])
+        w.writerow(row)
+        print(f"t = {row[0] * 1e6:7.1f} us  gap = {row[1] * 1e6:6.2f} um  speed = {row[2]:.3e} m/s  Fx = {row[3]:.3e} N", flush=True)
+t = coupling.timing
+print(f"{coupling.exchanges} exchanges; gather {t['gather_s']:.3f} s, exchange {t['exchange_s']:.3f} s "
+      f"(fluid {t['server_s']:.3f} s), apply {t['apply_s']:.3f} s; output in {args.out}")
+coupling.close()
+lmp.close()
