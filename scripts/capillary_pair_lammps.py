@@ -7,7 +7,8 @@ The same pair as scripts/capillary_pair.py does with YADE (scripts/pair_setup.py
 with LAMMPS owning the grains: `gran/hooke/history` with YADE's normal and tangential
 stiffness and no damping, `fix nve/sphere`. `lbmdem.lammps.couple` starts lbm-server
 itself, sends it the grains every M timesteps and adds the capillary force and torque to
-each. Writes DIR/pair.csv with capillary_pair.py's rows (every K timesteps: the last exchange's
+each. LAMMPS's velocity Verlet is started as YADE's leapfrog starts (see below), so the
+two integrate the same trajectory. Writes DIR/pair.csv with capillary_pair.py's rows (every K timesteps: the last exchange's
 state and the loads it gave), so the two compare row by row, and the server's history.csv, grains.csv and server.log in DIR
 (default out/capillary_pair_lammps). Runs with Debian's python3 (python3-lammps).
 """
@@ -54,6 +55,14 @@ os.makedirs(args.out, exist_ok=True)
 coupling = couple(lmp, SCENE, substeps=args.substeps, out_dir=args.out, diagnostics_every=10)
 print(f"coupled: {coupling.bridge}", flush=True)
 ids = coupling.ids
+# Start velocity Verlet as YADE's leapfrog starts: YADE takes the initial velocity (zero) as
+# that of half a step before, so its first kick is a whole dt F0/m where Verlet's is half.
+# With v(0) = dt F0 / (2 m) (the first exchange, at step 0, sends v = 0 as YADE does) the two
+# integrate the same trajectory and pair.csv compares row by row.
+coupling.run(0)
+v, mass, order = lmp.numpy.extract_atom("v"), lmp.numpy.extract_atom("rmass"), coupling.order()
+for j, k in enumerate(order):
+    v[k] = [0.5 * DT * f / mass[k] for f in coupling.forces[3 * j:3 * j + 3]]
 with open(os.path.join(args.out, "pair.csv"), "w", newline="") as f:
     w = csv.writer(f)
     w.writerow(PAIR_COLUMNS)
