@@ -7,8 +7,8 @@ itself, sends it the grains every M DEM steps, and sets the capillary force and 
 returns on each grain. The bridge pulls the grains (radius 60 um, gap 40 um, contact angle
 25 deg; scripts/pair_setup.py) together until they touch and rest. Writes DIR/pair.csv
 every K iterations (the last exchange's time, gap, speed, and the force and torque it gave
-on grain 0; the rows of capillary_pair_lammps.py, which runs the same pair in LAMMPS) and the server's history.csv, grains.csv and server.log
-in DIR (default out/capillary_pair). About 2 minutes on a 2-core machine without a GPU.
+on grain 0; the rows of capillary_pair_lammps.py, which runs the same pair in LAMMPS) and
+the server's history.csv, grains.csv and server.log in DIR (default out/capillary_pair). About 2 minutes on a 2-core machine without a GPU.
 """
 
 import argparse
@@ -39,7 +39,7 @@ args = p.parse_args(sys.argv[1:])
 
 # Under `yade -x`, __file__ is yade itself; argv[0] is this script.
 sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
-from pair_setup import DENSITY, DT, FRICTION, PAIR_COLUMNS, POISSON, R, SCENE, YOUNG, centres, pair_row  # noqa: E402
+from pair_setup import DENSITY, DT, FRICTION, PAIR_COLUMNS, POISSON, SCENE, YOUNG, R, centres, pair_row  # noqa: E402
 
 O.reset()
 mat = O.materials.append(FrictMat(young=YOUNG, poisson=POISSON, frictionAngle=FRICTION, density=DENSITY))

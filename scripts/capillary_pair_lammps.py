@@ -20,9 +20,8 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pair_setup import DENSITY, DT, FRICTION, KN, KS, PAIR_COLUMNS, R, SCENE, centres, pair_row  # noqa: E402
-
-from lbmdem.lammps import couple, open_lammps  # noqa: E402
+from lbmdem.lammps import couple, open_lammps
+from pair_setup import DENSITY, DT, FRICTION, KN, KS, PAIR_COLUMNS, SCENE, R, centres, pair_row
 
 p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 p.add_argument("--out", default="out/capillary_pair_lammps")

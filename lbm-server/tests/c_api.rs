@@ -31,12 +31,17 @@ fn library_dir() -> PathBuf {
 
 /// pair.c compiled into `dir` (warnings are errors: the example is what users copy).
 fn build_example(dir: &Path) -> PathBuf {
-    let exe = dir.join("pair");
+    build(dir, "pair")
+}
+
+/// protocol/capi/examples/`name`.c compiled into `dir`/`name`.
+fn build(dir: &Path, name: &str) -> PathBuf {
+    let exe = dir.join(name);
     let lib = library_dir();
     let o = Command::new("cc")
         .args(["-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", "-I"])
         .arg(repo().join("protocol/capi/include"))
-        .arg(repo().join("protocol/capi/examples/pair.c"))
+        .arg(repo().join(format!("protocol/capi/examples/{name}.c")))
         .arg("-L")
         .arg(&lib)
         .arg("-llbmdem_c")
@@ -45,7 +50,7 @@ fn build_example(dir: &Path) -> PathBuf {
         .arg(&exe)
         .output()
         .unwrap_or_else(|e| panic!("cannot run cc ({e}): install a C compiler (apt-get install gcc)"));
-    assert!(o.status.success(), "pair.c does not compile:\n{}", String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{name}.c does not compile:\n{}", String::from_utf8_lossy(&o.stderr));
     exe
 }
 
@@ -192,4 +197,24 @@ fn bad_input_fails_lbmdem_open_with_a_message_that_names_it() {
     // A scene that is neither TOML text nor a readable file.
     let o = Command::new(&ex.exe).arg("/nonexistent/scene.toml").arg(&ex.csv).env("LBMDEM_SERVER", SERVER).output().expect("run");
     assert!(stderr(&o).contains("cannot read the scene \"/nonexistent/scene.toml\""), "{}", stderr(&o));
+}
+
+#[test]
+fn the_c_benchmark_times_exchanges_that_do_no_fluid_step() {
+    // scripts/bench_coupling_lammps.py --c-bench runs it at 100-3,750 grains; here the two
+    // grains of the pair, to keep it building and honest: every exchange covers so little
+    // time that the fluid does not step, and the times are positive.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let exe = build(dir.path(), "bench");
+    let scene = dir.path().join("scene.toml");
+    std::fs::write(&scene, SCENE).expect("scene");
+    let grains = dir.path().join("grains.txt");
+    std::fs::write(&grains, CENTRES.iter().map(|c| format!("{:e} {:e} {:e} {RADIUS:e}\n", c[0], c[1], c[2])).collect::<String>())
+        .expect("grains");
+    let o = Command::new(&exe).arg(&scene).arg(&grains).args(["2", "10"]).env("LBMDEM_SERVER", SERVER).output().expect("bench");
+    assert!(o.status.success(), "bench failed: {}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    let v: Vec<f64> = out.split_whitespace().map(|x| x.parse().expect("number")).collect();
+    assert_eq!(v.len(), 3, "{out}");
+    assert!(v[0] > 0.0 && v[1] > 0.0 && v[2] == 10.0, "ipc {} ms, server {} ms, {} of 10 exchanges without a step", v[0], v[1], v[2]);
 }

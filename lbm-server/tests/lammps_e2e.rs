@@ -60,11 +60,7 @@ fn lammps_with_fixed_atoms_gets_and_applies_the_standalone_loads() {
     check_lammps();
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("result.json");
-    let child = fixed_pair(dir.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("python3");
+    let child = fixed_pair(dir.path()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("python3");
     let o = output_within(child, Duration::from_secs(300));
     assert!(o.status.success(), "fixed_pair.py failed:\n{}\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).expect("result")).expect("JSON");
@@ -83,7 +79,10 @@ fn lammps_with_fixed_atoms_gets_and_applies_the_standalone_loads() {
             assert!((applied[a] - got[a]).abs() <= ulp, "grain {i}: LAMMPS applied {applied:?}, received {got:?}");
             let tol = 2.0 * f64::EPSILON * want.torque_nm[i][a].abs() + 1e-30;
             assert!((torque[a] - want.torque_nm[i][a]).abs() <= tol, "grain {i}: torque {torque:?}, standalone {:?}", want.torque_nm[i]);
-            assert!((applied_torque[a] - torque[a]).abs() <= tol, "grain {i}: LAMMPS applied torque {applied_torque:?}, received {torque:?}");
+            assert!(
+                (applied_torque[a] - torque[a]).abs() <= tol,
+                "grain {i}: LAMMPS applied torque {applied_torque:?}, received {torque:?}"
+            );
         }
     }
     assert!(want.force_n[0][0] > 0.0 && want.force_n[1][0] < 0.0, "the bridge pulls the grains together");
@@ -120,7 +119,13 @@ fn the_same_pair_in_lammps_and_in_yade_feels_the_same_force_within_1_percent() {
         if let Some(b) = l.iter().find(|b| (b[0] - a[0]).abs() < 1e-3 * a[0].max(1e-12)) {
             matched += 1;
             assert!((a[1] - b[1]).abs() < 0.01 * a[1].abs().max(1e-9), "t = {:e} s: gap YADE {:e} m, LAMMPS {:e} m", a[0], a[1], b[1]);
-            assert!((a[2] - b[2]).abs() < 0.01 * scale, "t = {:e} s: force YADE {:e} N, LAMMPS {:e} N (scale {scale:e} N)", a[0], a[2], b[2]);
+            assert!(
+                (a[2] - b[2]).abs() < 0.01 * scale,
+                "t = {:e} s: force YADE {:e} N, LAMMPS {:e} N (scale {scale:e} N)",
+                a[0],
+                a[2],
+                b[2]
+            );
         }
     }
     assert!(matched >= 50, "only {matched} exchanges at common times");
@@ -130,12 +135,7 @@ fn the_same_pair_in_lammps_and_in_yade_feels_the_same_force_within_1_percent() {
 fn a_killed_server_stops_the_lammps_run_with_a_clear_error_within_5_s() {
     check_lammps();
     let dir = tempfile::tempdir().expect("tempdir");
-    let mut child = fixed_pair(dir.path())
-        .args(["--steps", "0"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("python3");
+    let mut child = fixed_pair(dir.path()).args(["--steps", "0"]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("python3");
     let mut stdout = child.stdout.take().expect("stdout");
     let mut seen = String::new();
     let t = Instant::now();
@@ -168,10 +168,7 @@ fn a_killed_server_stops_the_lammps_run_with_a_clear_error_within_5_s() {
 fn a_lammps_run_in_other_units_than_si_is_refused_with_the_reason() {
     check_lammps();
     let dir = tempfile::tempdir().expect("tempdir");
-    let o = fixed_pair(dir.path())
-        .args(["--units", "cgs"])
-        .output()
-        .expect("python3");
+    let o = fixed_pair(dir.path()).args(["--units", "cgs"]).output().expect("python3");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("needs `units si`") && err.contains("'cgs'"), "stderr: {err}");
 }

@@ -37,6 +37,7 @@ C++ exceptions), with the reason on its screen: keep the screen on while writing
 """
 
 import atexit
+import contextlib
 import time
 
 import numpy as np
@@ -218,10 +219,8 @@ fix {fix_id} all external pf/callback 1 1
             return
         self.bridge = None
         bridge.close()
-        try:
+        with contextlib.suppress(Exception):  # LAMMPS may be closed already
             self.lmp.commands_string(f"unfix {self.fix_id}\nunfix {self.fix_id}_halt")
-        except Exception:  # LAMMPS may be closed already
-            pass
 
 
 def couple(lmp, scene, **kwargs):
