@@ -6,17 +6,23 @@
 //!   scene (bit for bit, as YADE does in yade_e2e.rs), the bridge pulls each grain towards
 //!   the other, and the fluid clock stays within dt/2 of the DEM's;
 //! - free grains: the bridge pulls them together, with equal and opposite forces;
-//! - a server killed mid-run makes the C call fail within 5 s with the reason;
+//! - a server killed mid-run makes the C call fail within 5 s with the reason, a stopped one
+//!   after the stall timeout, and a killed C program takes its server with it within 5 s,
+//!   leaving nothing in shared memory (the faults of yade_e2e.rs and serve.rs);
 //! - bad input (an unknown scene key, a missing server, a missing scene file) fails
-//!   `lbmdem_open` with a message that names it, before any fluid work.
+//!   `lbmdem_open` with a message that names it, before any fluid work;
+//! - lbmdem.h agrees with the library: the reply's size and field offsets are the wire's
+//!   ReplyHeader's, the protocol versions match, and an options struct of another size is
+//!   refused by name; the benchmark example builds and times exchanges.
 
 mod common;
 
 use common::pair::{CENTRES, RADIUS, SCENE};
+use common::process::{self, spawn_open, Opened, Says};
 use common::yade::{output_within, repo};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const SERVER: &str = env!("CARGO_BIN_EXE_lbm-server");
 
@@ -36,12 +42,17 @@ fn build_example(dir: &Path) -> PathBuf {
 
 /// protocol/capi/examples/`name`.c compiled into `dir`/`name`.
 fn build(dir: &Path, name: &str) -> PathBuf {
+    compile(dir, name, &repo().join(format!("protocol/capi/examples/{name}.c")))
+}
+
+/// The C file `source` compiled against lbmdem.h and liblbmdem_c into `dir`/`name`.
+fn compile(dir: &Path, name: &str, source: &Path) -> PathBuf {
     let exe = dir.join(name);
     let lib = library_dir();
     let o = Command::new("cc")
         .args(["-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", "-I"])
         .arg(repo().join("protocol/capi/include"))
-        .arg(repo().join(format!("protocol/capi/examples/{name}.c")))
+        .arg(source)
         .arg("-L")
         .arg(&lib)
         .arg("-llbmdem_c")
@@ -146,39 +157,33 @@ fn c_example_with_free_grains_is_pulled_together_by_equal_and_opposite_forces() 
     }
 }
 
+/// pair.c running until killed, once its session is open (it prints "session ID, server
+/// pid N," on stderr).
+fn open_forever(ex: &Example, env: &[(&str, &str)]) -> Opened {
+    let mut c = ex.command(&["--iterations", "100000000", "--fixed"]);
+    c.envs(env.iter().copied());
+    let field = |seen: &str, name: &str| seen.split(name).nth(1).and_then(|r| r.split_once(',')).map(|(v, _)| v.trim().to_string());
+    let o = spawn_open(c, Says::Stderr, |seen| Some((field(seen, "session ")?, field(seen, "server pid ")?)));
+    std::thread::sleep(Duration::from_millis(500));
+    o
+}
+
 #[test]
 fn a_killed_server_fails_the_c_call_within_5_s_with_the_reason() {
     let ex = example(SCENE);
-    let mut child = ex.command(&["--iterations", "100000000", "--fixed"]).spawn().expect("spawn pair");
-    // The program prints "server pid N" once the session is open.
-    let mut err = child.stderr.take().expect("stderr");
-    let mut seen = String::new();
-    let t = Instant::now();
-    let pid = loop {
-        use std::io::Read;
-        let mut buf = [0u8; 256];
-        let k = err.read(&mut buf).expect("read stderr");
-        assert!(k > 0 && t.elapsed() < Duration::from_secs(120), "pair ended before opening: {seen}");
-        seen.push_str(&String::from_utf8_lossy(&buf[..k]));
-        if let Some(rest) = seen.split("server pid ").nth(1).filter(|r| r.contains(',')) {
-            break rest.split(',').next().expect("pid").trim().to_string();
-        }
-    };
-    std::thread::sleep(Duration::from_millis(500));
-    let killed = Instant::now();
-    assert!(Command::new("kill").args(["-9", &pid]).status().expect("kill").success());
-    let status = loop {
-        if let Some(s) = child.try_wait().expect("try_wait") {
-            break s;
-        }
-        assert!(killed.elapsed() < Duration::from_secs(5), "pair still runs 5 s after its server was killed");
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let mut rest = String::new();
-    use std::io::Read;
-    err.read_to_string(&mut rest).expect("stderr");
-    assert!(!status.success(), "pair exited 0 without its server");
-    assert!(rest.contains("lbmdem_exchange") && rest.contains("the server process exited"), "stderr: {rest}");
+    process::kill_server_and_expect_an_error(open_forever(&ex, &[]), "lbmdem_exchange");
+}
+
+#[test]
+fn a_stopped_server_fails_the_c_call_after_the_stall_timeout() {
+    let ex = example(SCENE);
+    process::stop_server_and_expect_a_stall_error(open_forever(&ex, &[("LBMDEM_STALL_TIMEOUT_S", "1")]), "lbmdem_exchange");
+}
+
+#[test]
+fn a_killed_c_program_ends_its_server_within_5_s_without_leftovers() {
+    let ex = example(SCENE);
+    process::kill_and_expect_the_server_gone(open_forever(&ex, &[]));
 }
 
 #[test]
@@ -197,6 +202,56 @@ fn bad_input_fails_lbmdem_open_with_a_message_that_names_it() {
     // A scene that is neither TOML text nor a readable file.
     let o = Command::new(&ex.exe).arg("/nonexistent/scene.toml").arg(&ex.csv).env("LBMDEM_SERVER", SERVER).output().expect("run");
     assert!(stderr(&o).contains("cannot read the scene \"/nonexistent/scene.toml\""), "{}", stderr(&o));
+}
+
+#[test]
+fn the_header_matches_the_library_and_a_foreign_options_struct_is_refused() {
+    // What a C caller built against another lbmdem.h would get wrong: the reply's layout
+    // (the wire's ReplyHeader, 720 bytes: protocol/src/wire.rs), the protocol version, and
+    // the options struct (its `size` field guards it).
+    let dir = tempfile::tempdir().expect("tempdir");
+    let source = dir.path().join("layout.c");
+    std::fs::write(
+        &source,
+        r#"#include <lbmdem.h>
+#include <stdio.h>
+#include <stddef.h>
+int main(void) {
+    printf("%zu %zu %u %u\n", sizeof(lbmdem_reply), lbmdem_reply_size(), LBMDEM_PROTOCOL_VERSION, lbmdem_protocol_version());
+    printf("%zu %zu %zu %zu %zu\n", offsetof(lbmdem_reply, lbm_steps_total), offsetof(lbmdem_reply, fluid_time_s),
+           offsetof(lbmdem_reply, analysis_fresh), offsetof(lbmdem_reply, pressure_spread_pa), offsetof(lbmdem_reply, message));
+    lbmdem_options o;
+    lbmdem_options_init(&o);
+    o.size = 8;
+    uint64_t id = 0;
+    double r = 1e-5, x[3] = {0, 0, 0};
+    lbmdem_session *s = lbmdem_open("[domain]\n", 1, &id, &r, NULL, x, NULL, NULL, &o);
+    printf("%s\n%s\n", s ? "opened" : "refused", lbmdem_last_error());
+    return 0;
+}
+"#,
+    )
+    .expect("layout.c");
+    let exe = compile(dir.path(), "layout", &source);
+    let o = Command::new(&exe).env("LBMDEM_SERVER", SERVER).output().expect("layout");
+    let out = String::from_utf8_lossy(&o.stdout);
+    let mut lines = out.lines();
+    let sizes: Vec<u64> = lines.next().expect("sizes").split_whitespace().map(|v| v.parse().expect("number")).collect();
+    let reply = std::mem::size_of::<protocol::wire::ReplyHeader>() as u64;
+    assert_eq!(sizes, vec![reply, reply, protocol::PROTOCOL_VERSION as u64, protocol::PROTOCOL_VERSION as u64], "{out}");
+    use protocol::wire::ReplyHeader as R;
+    let offsets: Vec<usize> = lines.next().expect("offsets").split_whitespace().map(|v| v.parse().expect("number")).collect();
+    let want = [
+        std::mem::offset_of!(R, lbm_steps_total),
+        std::mem::offset_of!(R, fluid_time_s),
+        std::mem::offset_of!(R, analysis_fresh),
+        std::mem::offset_of!(R, pressure_spread_pa),
+        std::mem::offset_of!(R, message),
+    ];
+    assert_eq!(offsets, want, "lbmdem_reply's fields sit where ReplyHeader's do");
+    assert_eq!(lines.next(), Some("refused"), "{out}");
+    let e = lines.next().unwrap_or_default();
+    assert!(e.contains("options.size is 8") && e.contains("lbmdem.h"), "{e}");
 }
 
 #[test]

@@ -7,7 +7,9 @@
 //!   the fluid clock within dt/2 of LAMMPS's;
 //! - the same free pair in LAMMPS and in YADE (scripts/capillary_pair*.py): the force on
 //!   each exchange's state agrees within 1 % of the bridge force;
-//! - a server killed mid-run stops the LAMMPS run and raises a clear error within 5 s;
+//! - a server killed mid-run stops the LAMMPS run and raises a clear error within 5 s, a
+//!   stopped one after the stall timeout, and a killed LAMMPS takes its server with it within
+//!   5 s, leaving nothing in shared memory (the faults of yade_e2e.rs and serve.rs);
 //! - a run in other units than SI is refused with a message that says so.
 //!
 //! Without LAMMPS on the machine the tests fail with a message saying so (scripts/setup.sh
@@ -16,11 +18,11 @@
 mod common;
 
 use common::pair::{CENTRES, RADIUS, SCENE};
+use common::process::{self, spawn_open, Opened, Says};
 use common::yade::{output_within, repo};
-use std::io::Read;
 use std::path::Path;
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const SERVER: &str = env!("CARGO_BIN_EXE_lbm-server");
 
@@ -131,37 +133,39 @@ fn the_same_pair_in_lammps_and_in_yade_feels_the_same_force_within_1_percent() {
     assert!(matched >= 50, "only {matched} exchanges at common times");
 }
 
+/// fixed_pair.py running until killed, once it is coupled (it prints "coupled:
+/// Bridge(session="ID", ...) server pid N" on stdout).
+fn coupled_forever(dir: &Path, env: &[(&str, &str)]) -> Opened {
+    let mut c = fixed_pair(dir);
+    c.args(["--steps", "0"]).envs(env.iter().copied());
+    let o = spawn_open(c, Says::Stdout, |seen| {
+        let session = seen.split("session=\"").nth(1)?.split_once('"')?.0.to_string();
+        let server = seen.split("server pid ").nth(1).filter(|r| r.contains('\n'))?.lines().next()?.trim().to_string();
+        Some((session, server))
+    });
+    std::thread::sleep(Duration::from_millis(500));
+    o
+}
+
 #[test]
 fn a_killed_server_stops_the_lammps_run_with_a_clear_error_within_5_s() {
     check_lammps();
     let dir = tempfile::tempdir().expect("tempdir");
-    let mut child = fixed_pair(dir.path()).args(["--steps", "0"]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("python3");
-    let mut stdout = child.stdout.take().expect("stdout");
-    let mut seen = String::new();
-    let t = Instant::now();
-    let pid = loop {
-        let mut buf = [0u8; 256];
-        let k = stdout.read(&mut buf).expect("read");
-        assert!(k > 0 && t.elapsed() < Duration::from_secs(120), "fixed_pair.py ended before coupling: {seen}");
-        seen.push_str(&String::from_utf8_lossy(&buf[..k]));
-        if let Some(rest) = seen.split("server pid ").nth(1).filter(|r| r.contains('\n')) {
-            break rest.lines().next().expect("pid").trim().to_string();
-        }
-    };
-    std::thread::sleep(Duration::from_millis(500));
-    let killed = Instant::now();
-    assert!(Command::new("kill").args(["-9", &pid]).status().expect("kill").success());
-    let status = loop {
-        if let Some(s) = child.try_wait().expect("try_wait") {
-            break s;
-        }
-        assert!(killed.elapsed() < Duration::from_secs(5), "LAMMPS still runs 5 s after its server was killed");
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let mut err = String::new();
-    child.stderr.take().expect("stderr").read_to_string(&mut err).expect("stderr");
-    assert!(!status.success(), "exited 0 without its server");
-    assert!(err.contains("LbmdemError") && err.contains("the server process exited"), "stderr: {err}");
+    process::kill_server_and_expect_an_error(coupled_forever(dir.path(), &[]), "LbmdemError");
+}
+
+#[test]
+fn a_stopped_server_stops_the_lammps_run_after_the_stall_timeout() {
+    check_lammps();
+    let dir = tempfile::tempdir().expect("tempdir");
+    process::stop_server_and_expect_a_stall_error(coupled_forever(dir.path(), &[("LBMDEM_STALL_TIMEOUT_S", "1")]), "LbmdemError");
+}
+
+#[test]
+fn a_killed_lammps_ends_its_server_within_5_s_without_leftovers() {
+    check_lammps();
+    let dir = tempfile::tempdir().expect("tempdir");
+    process::kill_and_expect_the_server_gone(coupled_forever(dir.path(), &[]));
 }
 
 #[test]

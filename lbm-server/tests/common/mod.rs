@@ -11,6 +11,7 @@
 pub mod agreement;
 pub mod drive;
 pub mod pair;
+pub mod process;
 pub mod yade;
 
 use lbm_server::backend::{make_solver, Backend};
