@@ -34,6 +34,8 @@ fn collect(mut r: impl Read + Send + 'static) -> JoinHandle<String> {
 
 /// Start `c` and read `says` until `parse` finds (session id, server pid) in what it has
 /// printed (at most 120 s); the other stream is drained all along.
+// The child goes to the caller inside `Opened` (clippy sees only this function's paths).
+#[allow(clippy::zombie_processes)]
 pub fn spawn_open(mut c: Command, says: Says, parse: impl Fn(&str) -> Option<(String, String)>) -> Opened {
     c.stdout(Stdio::piped()).stderr(Stdio::piped());
     let mut child = c.spawn().expect("spawn");
@@ -49,8 +51,12 @@ pub fn spawn_open(mut c: Command, says: Says, parse: impl Fn(&str) -> Option<(St
     let t = Instant::now();
     loop {
         let mut buf = [0u8; 256];
-        let k = watched.read(&mut buf).expect("read");
-        assert!(k > 0 && t.elapsed() < Duration::from_secs(120), "the program ended before its session opened: {seen}");
+        let k = watched.read(&mut buf).unwrap_or(0);
+        if k == 0 || t.elapsed() > Duration::from_secs(120) {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("the program ended (or took 120 s) before its session opened: {seen}");
+        }
         seen.push_str(&String::from_utf8_lossy(&buf[..k]));
         if let Some((session, server)) = parse(&seen) {
             let stderr = match stderr {
