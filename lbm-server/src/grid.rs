@@ -35,9 +35,33 @@ impl Dims {
     /// Periodic neighbour of node n along integer offset e.
     #[inline]
     pub fn neighbour(&self, n: usize, e: [i32; 3]) -> usize {
-        let [x, y, z] = self.coords(n);
-        let w = |c: usize, d: i32, len: usize| ((c as i64 + d as i64).rem_euclid(len as i64)) as usize;
-        self.index(w(x, e[0], self.nx), w(y, e[1], self.ny), w(z, e[2], self.nz))
+        self.neighbour_at(self.coords(n), e)
+    }
+    /// Periodic neighbour of the node at `c` along integer offset e: for a node whose
+    /// neighbours are all wanted, the coordinates' divisions are done once.
+    #[inline]
+    pub fn neighbour_at(&self, c: [usize; 3], e: [i32; 3]) -> usize {
+        // Offsets are lattice vectors (|d| <= 1) nearly always: a compare, not a division.
+        let w = |c: usize, d: i32, len: usize| {
+            let s = c as i64 + d as i64;
+            let l = len as i64;
+            (if s < 0 {
+                if s >= -l {
+                    s + l
+                } else {
+                    s.rem_euclid(l)
+                }
+            } else if s >= l {
+                if s < 2 * l {
+                    s - l
+                } else {
+                    s.rem_euclid(l)
+                }
+            } else {
+                s
+            }) as usize
+        };
+        self.index(w(c[0], e[0], self.nx), w(c[1], e[1], self.ny), w(c[2], e[2], self.nz))
     }
     pub fn as_array(&self) -> [usize; 3] {
         [self.nx, self.ny, self.nz]
@@ -91,4 +115,24 @@ impl Setup {
 /// the signed distance, positive on the water side.
 pub fn profile(xi: f64, width: f64) -> f64 {
     0.5 + 0.5 * (2.0 * xi / width).tanh()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn neighbours_wrap_periodically_for_any_offset() {
+        // Reference: the periodic image by Euclidean remainder, for offsets within and
+        // beyond one box length (the fast path and its fallback).
+        let d = Dims::new(3, 4, 5);
+        let wrap = |c: usize, k: i32, len: usize| (c as i64 + k as i64).rem_euclid(len as i64) as usize;
+        for n in 0..d.count() {
+            let [x, y, z] = d.coords(n);
+            for e in [[1, 0, 0], [-1, -1, 0], [0, 1, -1], [3, -4, 5], [-7, 9, -11], [6, 8, 10]] {
+                let want = d.index(wrap(x, e[0], d.nx), wrap(y, e[1], d.ny), wrap(z, e[2], d.nz));
+                assert_eq!(d.neighbour(n, e), want, "node {n} offset {e:?}");
+            }
+        }
+    }
 }

@@ -10,7 +10,8 @@
 //! - a server killed mid-run stops the LAMMPS run and raises a clear error within 5 s, a
 //!   stopped one after the stall timeout, and a killed LAMMPS takes its server with it within
 //!   5 s, leaving nothing in shared memory (the faults of yade_e2e.rs and serve.rs);
-//! - a run in other units than SI is refused with a message that says so.
+//! - a run in other units than SI is refused with a message that says so;
+//! - a LAMMPS packing (scripts/drying_lammps.py) loses water at every drying step.
 //!
 //! Without LAMMPS on the machine the tests fail with a message saying so (scripts/setup.sh
 //! installs it).
@@ -175,4 +176,40 @@ fn a_lammps_run_in_other_units_than_si_is_refused_with_the_reason() {
     let o = fixed_pair(dir.path()).args(["--units", "cgs"]).output().expect("python3");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("needs `units si`") && err.contains("'cgs'"), "stderr: {err}");
+}
+
+#[test]
+fn a_lammps_packing_dries_through_a_few_evaporation_steps() {
+    // scripts/drying_lammps.py, small: 8 grains in a 23^3 box, two drying steps of 1 lu with
+    // 100 LBM steps of relaxation each. Every step removes water (the shift moves every
+    // interface 1 lu into the water: eqs. 8-9), so the saturation falls at each step, by
+    // about the interface area times 1 lu over the pore volume (measured 0.09 per step).
+    check_lammps();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("drying");
+    let o = python(&repo().join("scripts/drying_lammps.py"))
+        .arg("--out")
+        .arg(&out)
+        .args(["--grains", "8", "--steps", "2", "--relax", "100"])
+        .output()
+        .expect("python3");
+    assert!(o.status.success(), "drying_lammps.py failed: {}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(out.join("drying.csv")).expect("drying.csv");
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().expect("number")).collect()).collect();
+    assert_eq!(rows.len(), 3, "the start and two drying steps");
+    let (sr, water, steps, force) = (col("saturation"), col("water_volume_m3"), col("lbm_steps"), col("max_force_n"));
+    for w in rows.windows(2) {
+        let drop = w[0][sr] - w[1][sr];
+        assert!((0.02..0.3).contains(&drop), "Sr {} -> {}", w[0][sr], w[1][sr]);
+        assert!(w[1][water] < w[0][water], "water {:e} -> {:e} m^3", w[0][water], w[1][water]);
+        assert!((w[1][steps] - w[0][steps] - 100.0).abs() <= 2.0, "relaxation of 100 LBM steps");
+    }
+    for r in &rows {
+        assert!(r[sr] > 0.0 && r[sr] < 1.0, "Sr {}", r[sr]);
+        assert!(r[force].is_finite() && r[force] > 0.0, "the water pulls on the grains: {}", r[force]);
+        assert!(r[col("clusters")] >= 1.0);
+    }
 }
