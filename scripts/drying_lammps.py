@@ -78,7 +78,7 @@ comm_modify vel yes
 region box block 0 {side!r} 0 {side!r} 0 {side!r}
 create_box 1 box
 """)
-for (x, y, z), d in grains:
+for (x, y, z), _ in grains:
     lmp.command(f"create_atoms 1 single {x!r} {y!r} {z!r}")
 for i, (_, d) in enumerate(grains, start=1):
     lmp.command(f"set atom {i} diameter {d!r}")
