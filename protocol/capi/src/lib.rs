@@ -275,8 +275,8 @@ pub unsafe extern "C" fn lbmdem_exchange(
         }
         let x = Exchange { time_s, advance_s, shift_lu, flags, dem_iteration };
         let (h, ()) = s.client.exchange(&x, p, v, w, &mut no_hook, |loads| {
-            // SAFETY: room for 3 n doubles each (contract); loads.len() == n is checked by
-            // the client before the reply is accepted, and n is what the caller allocated.
+            // SAFETY: room for 3 n doubles each (contract). At most n loads are written
+            // (`take`); a reply with another count is refused by the client after this.
             let (f, t) = unsafe { (std::slice::from_raw_parts_mut(forces, 3 * n), std::slice::from_raw_parts_mut(torques, 3 * n)) };
             for (i, l) in loads.iter().take(n).enumerate() {
                 f[3 * i..3 * i + 3].copy_from_slice(&l.force);

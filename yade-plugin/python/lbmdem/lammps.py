@@ -108,6 +108,7 @@ class Coupling(coupling.Coupling):
             raise LbmdemError("no atoms to couple")
         self.ids = ids
         self._ids = np.asarray(ids, dtype=np.int64)
+        self._perm = None
         self.fix_id = fix_id
         perm = self.order()
         radius = lmp.numpy.extract_atom("radius")[: len(tags)]
@@ -192,7 +193,12 @@ fix {fix_id} all external pf/callback 1 1
 
     def _step(self, ntimestep, tags, fext):
         t0 = time.perf_counter()
-        perm = self.order(np.asarray(tags))
+        tags = np.asarray(tags)
+        # LAMMPS reorders its atoms only now and then (sorting, migration): keep the order
+        # while it holds (one comparison) instead of sorting at every step.
+        perm = self._perm
+        if perm is None or int(perm.max()) >= len(tags) or not np.array_equal(tags[perm], self._ids):
+            perm = self._perm = self.order(tags)
         if ntimestep != self._last_step and (ntimestep - self._start_step) % self.substeps == 0:
             pos, vel, ang = self._states(perm)
             dt = self.lmp.extract_global("dt")
