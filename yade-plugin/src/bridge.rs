@@ -13,6 +13,7 @@ use crate::LbmdemError;
 use protocol::client::{grain_specs, new_session, seconds, Client, ClientError, Exchange, Launch};
 use protocol::handshake::Hello;
 use protocol::ProtocolError;
+use pyo3::buffer::PyBuffer;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -44,6 +45,15 @@ fn raise(e: ClientError, signal: Option<PyErr>) -> PyErr {
     match (e, signal) {
         (ClientError::Interrupted, Some(py_err)) => py_err,
         (e, _) => LbmdemError::new_err(e.to_string()),
+    }
+}
+
+/// Flat f64 values from a sequence of numbers (a list) or, copied in one go, from a
+/// float64 buffer of any shape (a numpy array: lbmdem.lammps passes LAMMPS's arrays so).
+fn flat(v: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    match PyBuffer::<f64>::get(v) {
+        Ok(b) => b.to_vec(v.py()),
+        Err(_) => v.extract(),
     }
 }
 
@@ -133,7 +143,8 @@ impl Bridge {
     /// `server_wall_s` (the fluid work in it). `shift` (lattice units) queues an interface
     /// shift (paper eqs. 8-9): negative evaporates, positive condenses; the server applies
     /// it in sub-shifts over the coming steps (`info['shift_pending']` says what is left).
-    /// `flags` may add `FLAG_ANALYSIS` for the water state (`info['analysis']`).
+    /// `flags` may add `FLAG_ANALYSIS` for the water state (`info['analysis']`). The states
+    /// may be lists or float64 arrays (numpy, any shape, 3 numbers per grain in all).
     #[pyo3(signature = (time, advance, positions, velocities, angular_velocities, *, flags=0, dem_iteration=0, shift=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn exchange<'py>(
@@ -141,9 +152,9 @@ impl Bridge {
         py: Python<'py>,
         time: f64,
         advance: f64,
-        positions: Vec<f64>,
-        velocities: Vec<f64>,
-        angular_velocities: Vec<f64>,
+        positions: &Bound<'py, PyAny>,
+        velocities: &Bound<'py, PyAny>,
+        angular_velocities: &Bound<'py, PyAny>,
         flags: u32,
         dem_iteration: u64,
         shift: f64,
@@ -152,6 +163,7 @@ impl Bridge {
         if !shift.is_finite() {
             return Err(PyValueError::new_err(format!("shift = {shift} lattice units is not finite")));
         }
+        let (positions, velocities, angular_velocities) = (flat(positions)?, flat(velocities)?, flat(angular_velocities)?);
         let x = Exchange { time_s: time, advance_s: advance, shift_lu: shift, flags, dem_iteration };
         let mut signal = None;
         let client = &mut self.client;

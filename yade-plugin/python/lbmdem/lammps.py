@@ -161,7 +161,8 @@ fix {fix_id} all external pf/callback 1 1
         x = lmp.numpy.extract_atom("x")
         v = lmp.numpy.extract_atom("v")
         w = lmp.numpy.extract_atom("omega")
-        return x[perm].ravel().tolist(), v[perm].ravel().tolist(), w[perm].ravel().tolist()
+        # Fresh contiguous float64 arrays: Bridge.exchange copies them as buffers.
+        return x[perm].ravel(), v[perm].ravel(), w[perm].ravel()
 
     def dem_time(self):
         """The LAMMPS time (s) at the current timestep."""
