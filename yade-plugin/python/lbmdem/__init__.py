@@ -1,7 +1,8 @@
-"""lbmdem: couples the YADE discrete element code to lbm-server (water and air between grains).
+"""lbmdem: couples discrete element codes (YADE, LAMMPS) to lbm-server (water and air between grains).
 
 The compiled part is ``lbmdem._native`` (Rust, pyo3, abi3 for CPython >= 3.11); this package
-re-exports its public names. ``lbmdem.yade.couple`` is the YADE helper.
+re-exports its public names. ``lbmdem.yade.couple`` is the YADE helper,
+``lbmdem.lammps.couple`` the LAMMPS one, ``lbmdem.coupling`` what both share.
 
     Bridge            one coupled session: spawns ``lbm-server serve``, exchanges grain states
                       for forces and torques over iceoryx2 shared memory (docs/protocol.md)
