@@ -20,7 +20,6 @@
 # It also times three ways to write the gather (same output checked) on the scene's bodies.
 import argparse
 import json
-import math
 import os
 import platform
 import statistics
@@ -35,22 +34,8 @@ import common  # noqa: E402  (fluid scene text and the DEM scene of the e2e scri
 from lbmdem.yade import couple, gather as lbmdem_gather  # noqa: E402
 from yade import O  # noqa: E402
 
-DX = 10e-6
-R_LU = 2.0
-SPACING_LU = 4.25
+DX = common.DX
 WARMUP = 5
-
-
-def lattice(n):
-    """(box side in nodes, [(centre m, radius m)]) for n grains on a cubic lattice."""
-    k = math.ceil(round(n ** (1 / 3), 9))
-    side = math.ceil(SPACING_LU * k)
-    a = side / k  # the spacing that tiles the periodic box exactly
-    spheres = []
-    for i in range(n):
-        x, y, z = i % k, (i // k) % k, i // (k * k)
-        spheres.append(((DX * a * (x + 0.5), DX * a * (y + 0.5), DX * a * (z + 0.5)), R_LU * DX))
-    return side, a, spheres
 
 
 # --- gather variants (each: flat pos, vel, angVel lists of the bodies) ------------------------
@@ -88,7 +73,7 @@ def time_call(f, min_s=0.05, repeat=5):
 
 
 def bench(n, exchanges):
-    side, a, spheres = lattice(n)
+    side, a, spheres = common.bench_lattice(n)
     scene = common.fluid((side * DX,) * 3)
     ids = common.dem(spheres, fixed=True)
     t = time.perf_counter()
@@ -127,7 +112,7 @@ def bench(n, exchanges):
         variants.append({"variant": name, "ms": 1e3 * time_call(lambda f=f: f(c.bodies))})
     c.close()
     return {
-        "grains": n, "box_nodes": side, "spacing_lu": a, "radius_lu": R_LU, "grain_ids": len(ids),
+        "grains": n, "box_nodes": side, "spacing_lu": a, "radius_lu": common.BENCH_R_LU, "grain_ids": len(ids),
         "startup_s": startup, "exchanges": len(runs), "zero_step_exchanges": len(kept),
         "median_ms": {k: 1e3 * v for k, v in med.items()}, "mean_ms": {k: 1e3 * v for k, v in mean.items()},
         "total_ms": 1e3 * total, "per_grain_us": 1e6 * total / n,

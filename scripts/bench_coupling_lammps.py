@@ -3,7 +3,7 @@ the C interface (protocol/capi/examples/bench.c), on scripts/bench_coupling.py's
 
     python3 scripts/bench_coupling_lammps.py [--grains 100,1000,3750] [--exchanges 50] [--c-bench EXE]
 
-Fixed dry grains of radius 2 lu on a cubic lattice (bench_coupling.lattice), an exchange
+Fixed dry grains of radius 2 lu on a cubic lattice (tests/yade/common.py, bench_lattice), an exchange
 every timestep, and a timestep so small that no exchange does an LBM step (checked): what is
 timed is the coupling, not the fluid. LAMMPS: gather (atom order by tag and the state reads),
 IPC (the Bridge.exchange call minus the server's wall time), server (server_wall_s), apply
@@ -13,7 +13,6 @@ exchanges after 5 warm-up ones. Runs with Debian's python3 (python3-lammps).
 """
 
 import argparse
-import math
 import os
 import statistics
 import subprocess
@@ -23,42 +22,26 @@ import tempfile
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "tests", "yade"))
 import common  # noqa: E402  (the fluid scene text of the e2e scripts)
-from lbmdem.lammps import couple, open_lammps  # noqa: E402
+from lbmdem.lammps import couple, granular_box, open_lammps  # noqa: E402
 
-DX = 10e-6
-R_LU = 2.0
-SPACING_LU = 4.25
+DX = common.DX
+R = common.BENCH_R_LU * DX
 WARMUP = 5
 
 
-def lattice(n):
-    """(box side in nodes, [(centre m, radius m)]): bench_coupling.py's grains."""
-    k = math.ceil(round(n ** (1 / 3), 9))
-    side = math.ceil(SPACING_LU * k)
-    a = side / k
-    return side, [((DX * a * (i % k + 0.5), DX * a * ((i // k) % k + 0.5), DX * a * (i // (k * k) + 0.5)), R_LU * DX)
-                  for i in range(n)]
-
-
 def bench_lammps(n, exchanges):
-    side, spheres = lattice(n)
+    side, _, spheres = common.bench_lattice(n)
     scene = common.fluid((side * DX,) * 3)
     lmp = open_lammps(["-log", "none", "-screen", "none"])
+    granular_box(lmp, (side * DX,) * 3)
     lmp.commands_string(f"""
-units si
-atom_style sphere
-atom_modify map array
-boundary p p p
-comm_modify vel yes
-region box block 0 {side * DX!r} 0 {side * DX!r} 0 {side * DX!r}
-create_box 1 box
 pair_style gran/hooke/history 60 18 0 0 0.5 0
 pair_coeff * *
-neighbor {R_LU * DX!r} bin
+neighbor {R!r} bin
 """)
     for (x, y, z), _ in spheres:
         lmp.command(f"create_atoms 1 single {x!r} {y!r} {z!r}")
-    lmp.commands_string(f"set type 1 diameter {2 * R_LU * DX!r}\nset type 1 density 2600")
+    lmp.commands_string(f"set type 1 diameter {2 * R!r}\nset type 1 density 2600")
     c = couple(lmp, scene, substeps=1)
     # The whole run within a quarter of an LBM step: the fluid target rounds to step 0.
     lmp.command(f"timestep {c.bridge.dt / (4.0 * (WARMUP + exchanges))!r}")
@@ -78,7 +61,7 @@ neighbor {R_LU * DX!r} bin
 
 
 def bench_c(exe, n, exchanges):
-    side, spheres = lattice(n)
+    side, _, spheres = common.bench_lattice(n)
     with tempfile.TemporaryDirectory() as d:
         scene = os.path.join(d, "scene.toml")
         with open(scene, "w") as f:

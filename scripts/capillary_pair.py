@@ -12,7 +12,6 @@ the server's history.csv, grains.csv and server.log in DIR (default out/capillar
 """
 
 import argparse
-import csv
 import os
 import sys
 
@@ -39,11 +38,12 @@ args = p.parse_args(sys.argv[1:])
 
 # Under `yade -x`, __file__ is yade itself; argv[0] is this script.
 sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
-from pair_setup import DENSITY, DT, FRICTION, PAIR_COLUMNS, POISSON, SCENE, YOUNG, R, centres, pair_row  # noqa: E402
+from pair_setup import DENSITY, DT, FRICTION, POISSON, SCENE, YOUNG, R, centres, record  # noqa: E402
 
 O.reset()
 mat = O.materials.append(FrictMat(young=YOUNG, poisson=POISSON, frictionAngle=FRICTION, density=DENSITY))
-ids = [O.bodies.append(utils.sphere(c, R, material=mat)) for c in centres()]
+for c in centres():
+    O.bodies.append(utils.sphere(c, R, material=mat))
 O.engines = [
     ForceResetter(),
     InsertionSortCollider([Bo1_Sphere_Aabb()]),
@@ -55,15 +55,5 @@ os.makedirs(args.out, exist_ok=True)
 coupling = couple(SCENE, substeps=args.substeps, out_dir=args.out, diagnostics_every=10)
 O.dt = DT  # 0.5 * utils.PWaveTimeStep()
 print(f"coupled: {coupling.bridge}", flush=True)
-with open(os.path.join(args.out, "pair.csv"), "w", newline="") as f:
-    w = csv.writer(f)
-    w.writerow(PAIR_COLUMNS)
-    for _ in range(0, args.iterations, args.every):
-        O.run(args.every, True)
-        row = pair_row(coupling, ids[0])
-        w.writerow(row)
-        print(f"t = {row[0] * 1e6:7.1f} us  gap = {row[1] * 1e6:6.2f} um  speed = {row[2]:.3e} m/s  Fx = {row[3]:.3e} N", flush=True)
-t = coupling.timing
-print(f"{coupling.exchanges} exchanges; gather {t['gather_s']:.3f} s, exchange {t['exchange_s']:.3f} s "
-      f"(fluid {t['server_s']:.3f} s), apply {t['apply_s']:.3f} s; output in {args.out}")
+record(coupling, lambda k: O.run(k, True), args.out, args.iterations, args.every)
 coupling.close()

@@ -14,14 +14,13 @@ state and the loads it gave), so the two compare row by row, and the server's hi
 """
 
 import argparse
-import csv
 import math
 import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from lbmdem.lammps import couple, open_lammps
-from pair_setup import DENSITY, DT, FRICTION, KN, KS, PAIR_COLUMNS, SCENE, R, centres, pair_row
+from lbmdem.lammps import couple, granular_box, open_lammps
+from pair_setup import BOX, DENSITY, DT, FRICTION, KN, KS, SCENE, R, centres, record
 
 p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 p.add_argument("--out", default="out/capillary_pair_lammps")
@@ -32,14 +31,8 @@ args = p.parse_args()
 
 lmp = open_lammps(["-log", "none", "-screen", "none"])
 (x0, y0, z0), (x1, y1, z1) = centres()
+granular_box(lmp, BOX)
 lmp.commands_string(f"""
-units si
-atom_style sphere
-atom_modify map array
-boundary p p p
-comm_modify vel yes
-region box block 0 480e-6 0 400e-6 0 240e-6
-create_box 1 box
 create_atoms 1 single {x0!r} {y0!r} {z0!r}
 create_atoms 1 single {x1!r} {y1!r} {z1!r}
 set type 1 diameter {2 * R!r}
@@ -53,7 +46,6 @@ timestep {DT!r}
 os.makedirs(args.out, exist_ok=True)
 coupling = couple(lmp, SCENE, substeps=args.substeps, out_dir=args.out, diagnostics_every=10)
 print(f"coupled: {coupling.bridge}", flush=True)
-ids = coupling.ids
 # Start velocity Verlet as YADE's leapfrog starts: YADE takes the initial velocity (zero) as
 # that of half a step before, so its first kick is a whole dt F0/m where Verlet's is half.
 # With v(0) = dt F0 / (2 m) (the first exchange, at step 0, sends v = 0 as YADE does) the two
@@ -62,16 +54,6 @@ coupling.run(0)
 v, mass, order = lmp.numpy.extract_atom("v"), lmp.numpy.extract_atom("rmass"), coupling.order()
 for j, k in enumerate(order):
     v[k] = [0.5 * DT * f / mass[k] for f in coupling.forces[3 * j:3 * j + 3]]
-with open(os.path.join(args.out, "pair.csv"), "w", newline="") as f:
-    w = csv.writer(f)
-    w.writerow(PAIR_COLUMNS)
-    for _ in range(0, args.iterations, args.every):
-        coupling.run(args.every)
-        row = pair_row(coupling, ids[0])
-        w.writerow(row)
-        print(f"t = {row[0] * 1e6:7.1f} us  gap = {row[1] * 1e6:6.2f} um  speed = {row[2]:.3e} m/s  Fx = {row[3]:.3e} N", flush=True)
-t = coupling.timing
-print(f"{coupling.exchanges} exchanges; gather {t['gather_s']:.3f} s, exchange {t['exchange_s']:.3f} s "
-      f"(fluid {t['server_s']:.3f} s), apply {t['apply_s']:.3f} s; output in {args.out}")
+record(coupling, coupling.run, args.out, args.iterations, args.every)
 coupling.close()
 lmp.close()

@@ -23,7 +23,7 @@ import os
 import random
 import sys
 
-from lbmdem.lammps import couple, open_lammps
+from lbmdem.lammps import couple, granular_box, open_lammps
 
 p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 p.add_argument("--out", default="out/drying_lammps")
@@ -69,15 +69,7 @@ max_mass_drift = 10   # the water books overcount for moving wet grains (docs/va
 """
 
 lmp = open_lammps(["-log", "none", "-screen", "none"])
-lmp.commands_string(f"""
-units si
-atom_style sphere
-atom_modify map array
-boundary p p p
-comm_modify vel yes
-region box block 0 {side!r} 0 {side!r} 0 {side!r}
-create_box 1 box
-""")
+granular_box(lmp, (side, side, side))
 for (x, y, z), _ in grains:
     lmp.command(f"create_atoms 1 single {x!r} {y!r} {z!r}")
 for i, (_, d) in enumerate(grains, start=1):

@@ -2,6 +2,7 @@
 (LAMMPS), in one place so that the two runs are the same problem and their pair.csv files
 compare row by row: the fluid scene, the grains, their material and the DEM time step."""
 
+import csv
 import os
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -21,10 +22,11 @@ DT = 0.5 * R / (YOUNG / DENSITY) ** 0.5
 
 with open(os.path.join(HERE, "..", "scenes", "fragments", "water_air_10um.toml")) as f:
     WATER_AIR = f.read()  # the fluid block shared with the tests
-SCENE = WATER_AIR + """
-# 48 x 40 x 24 periodic nodes of 10 um.
+#: The periodic fluid box (m): 48 x 40 x 24 nodes of 10 um.
+BOX = (480e-6, 400e-6, 240e-6)
+SCENE = WATER_AIR + f"""
 [domain]
-size_m = [480e-6, 400e-6, 240e-6]
+size_m = [{BOX[0]!r}, {BOX[1]!r}, {BOX[2]!r}]
 dx_m = 10e-6
 [[water]]
 shape = "sphere"
@@ -58,3 +60,21 @@ def pair_row(coupling, first_id):
     speed = max(sum(v * v for v in vel[0:3]), sum(v * v for v in vel[3:6])) ** 0.5
     torque = sum(t * t for t in coupling.torque(first_id)) ** 0.5
     return [time_s, gap, speed, coupling.force(first_id)[0], torque]
+
+
+def record(coupling, run, out, iterations, every):
+    """Run ``iterations`` DEM steps, ``every`` at a time through ``run(k)``, writing a row of
+    out/pair.csv (``pair_row`` of grain ``coupling.ids[0]``) and a progress line after each,
+    then the coupling's split of the time."""
+    with open(os.path.join(out, "pair.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(PAIR_COLUMNS)
+        for _ in range(0, iterations, every):
+            run(every)
+            row = pair_row(coupling, coupling.ids[0])
+            w.writerow(row)
+            print(f"t = {row[0] * 1e6:7.1f} us  gap = {row[1] * 1e6:6.2f} um  speed = {row[2]:.3e} m/s  Fx = {row[3]:.3e} N",
+                  flush=True)
+    t = coupling.timing
+    print(f"{coupling.exchanges} exchanges; gather {t['gather_s']:.3f} s, exchange {t['exchange_s']:.3f} s "
+          f"(fluid {t['server_s']:.3f} s), apply {t['apply_s']:.3f} s; output in {out}")

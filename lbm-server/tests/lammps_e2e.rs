@@ -18,6 +18,7 @@
 
 mod common;
 
+use common::json::{num, vec3};
 use common::pair::{CENTRES, RADIUS, SCENE};
 use common::process::{self, spawn_open, Opened, Says};
 use common::yade::{output_within, repo};
@@ -48,14 +49,6 @@ fn fixed_pair(dir: &Path) -> Command {
 fn check_lammps() {
     let ok = Command::new("/usr/bin/python3").args(["-c", "import lammps"]).status().is_ok_and(|s| s.success());
     assert!(ok, "LAMMPS is not installed for /usr/bin/python3 (apt-get install python3-lammps; scripts/setup.sh does)");
-}
-
-fn num(r: &serde_json::Value, key: &str) -> f64 {
-    r[key].as_f64().unwrap_or_else(|| panic!("result.json: {key} is not a number: {}", r[key]))
-}
-
-fn vec3(v: &serde_json::Value) -> [f64; 3] {
-    std::array::from_fn(|a| v[a].as_f64().expect("number"))
 }
 
 #[test]

@@ -13,9 +13,11 @@
 
 mod common;
 
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use common::json::{count, flag, num, vec3};
+use common::process::{self, spawn_open, Opened, Says};
 use common::yade::{output_within, repo};
 
 fn yade(script: &str, out: &std::path::Path, extra: &[&str]) -> Command {
@@ -38,22 +40,6 @@ fn run_json(script: &str, extra: &[&str]) -> serde_json::Value {
         )
     });
     serde_json::from_str(&text).expect("result JSON")
-}
-
-fn num(r: &serde_json::Value, key: &str) -> f64 {
-    r[key].as_f64().unwrap_or_else(|| panic!("result.json: {key} is not a number: {}", r[key]))
-}
-
-fn flag(r: &serde_json::Value, key: &str) -> bool {
-    r[key].as_bool().unwrap_or_else(|| panic!("result.json: {key} is not a bool: {}", r[key]))
-}
-
-fn count(r: &serde_json::Value, key: &str) -> u64 {
-    r[key].as_u64().unwrap_or_else(|| panic!("result.json: {key} is not a count: {}", r[key]))
-}
-
-fn vec3(v: &serde_json::Value) -> [f64; 3] {
-    std::array::from_fn(|a| v[a].as_f64().expect("number"))
 }
 
 #[test]
@@ -110,48 +96,27 @@ fn yade_free_spheres_are_pulled_into_contact_and_rest_and_a_dry_one_feels_nothin
     assert!(dry < 0.05 * bridge, "dry sphere felt {dry:e} N, the bridge {bridge:e} N");
 }
 
-fn spawn_forever(out: &std::path::Path) -> (Child, String, u32) {
-    let mut child = yade("run_forever.py", out, &[]).stdout(Stdio::piped()).stderr(Stdio::null()).spawn().expect("yade");
-    use std::io::BufRead;
-    let stdout = child.stdout.take().expect("stdout");
-    let mut lines = std::io::BufReader::new(stdout).lines();
-    let t = Instant::now();
-    loop {
-        let Some(Ok(line)) = lines.next() else {
-            let _ = child.wait();
-            panic!("yade ended before coupling");
-        };
-        if let Some(rest) = line.strip_prefix("session ") {
-            let mut it = rest.split_whitespace();
-            let session = it.next().expect("session").to_string();
-            let pid = it.nth(1).expect("pid").parse().expect("pid number");
-            // Keep draining stdout so YADE never blocks on a full pipe.
-            std::thread::spawn(move || for _ in lines {});
-            return (child, session, pid);
-        }
-        if t.elapsed() > Duration::from_secs(120) {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("no coupling after 2 min");
-        }
-    }
-}
-
-fn alive(pid: u32) -> bool {
-    std::path::Path::new(&format!("/proc/{pid}")).exists()
-        && std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| !s.contains(") Z "))
+/// tests/yade/run_forever.py, once coupled (it prints "session ID server PID").
+fn spawn_forever(out: &std::path::Path) -> Opened {
+    spawn_open(yade("run_forever.py", out, &[]), Says::Stdout, |seen| {
+        let complete = &seen[..seen.rfind('\n')?];
+        let line = complete.lines().find(|l| l.starts_with("session "))?;
+        let mut it = line["session ".len()..].split_whitespace();
+        let session = it.next()?.to_string();
+        Some((session, it.nth(1)?.to_string()))
+    })
 }
 
 #[test]
 fn yade_raises_a_clear_error_within_5_s_when_the_server_is_killed() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("result.json");
-    let (mut child, _session, server) = spawn_forever(&out);
+    let mut o = spawn_forever(&out);
     std::thread::sleep(Duration::from_secs(2));
-    assert!(Command::new("kill").args(["-9", &server.to_string()]).status().expect("kill").success());
+    process::signal("-9", &o.server);
     let t = Instant::now();
     loop {
-        if child.try_wait().expect("wait").is_some() {
+        if o.child.try_wait().expect("wait").is_some() {
             break;
         }
         assert!(t.elapsed() < Duration::from_secs(30), "YADE still running 30 s after the server was killed");
@@ -169,17 +134,9 @@ fn yade_raises_a_clear_error_within_5_s_when_the_server_is_killed() {
 fn a_killed_yade_ends_its_server_within_5_s_without_leftovers() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("result.json");
-    let (mut child, session, server) = spawn_forever(&out);
+    let o = spawn_forever(&out);
     std::thread::sleep(Duration::from_secs(2));
-    assert!(alive(server));
-    child.kill().expect("kill yade");
-    let _ = child.wait();
-    let t = Instant::now();
-    while alive(server) {
-        assert!(t.elapsed() < Duration::from_secs(5), "server {server} still running {:?} after YADE died", t.elapsed());
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert_eq!(protocol::peer::session_leftovers(&session).expect("list"), Vec::<String>::new());
+    process::kill_and_expect_the_server_gone(o);
 }
 
 #[test]

@@ -2,6 +2,7 @@
 `yade -n -x SCRIPT OUT.json [args]`): the fluid scene, a small DEM scene, and the JSON result."""
 
 import json
+import math
 import os
 import sys
 
@@ -9,10 +10,12 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 # Water and air at 10 um (scenes/fragments/water_air_10um.toml) in a periodic box; water is added per
 # script.
+#: The node spacing of `fluid` (m).
+DX = 10e-6
 FLUID = """
 [domain]
 size_m = [{sx:e}, {sy:e}, {sz:e}]
-dx_m = 10e-6
+dx_m = {dx:e}
 [[materials]]
 contact_angle_deg = 25
 [guards]
@@ -30,10 +33,28 @@ def water_air_10um():
 def fluid(size, water=(), drift=1e-3):
     """Scene TOML for a periodic box of `size` (m) with water spheres [(centre, radius)];
     `drift` is the water-drift guard (moving wet grains lose water: docs/validation.md)."""
-    text = FLUID.format(sx=size[0], sy=size[1], sz=size[2], drift=drift) + water_air_10um()
+    text = FLUID.format(sx=size[0], sy=size[1], sz=size[2], dx=DX, drift=drift) + water_air_10um()
     for c, r in water:
         text += f'[[water]]\nshape = "sphere"\ncentre_m = [{c[0]:e}, {c[1]:e}, {c[2]:e}]\nradius_m = {r:e}\nkind = "drop"\n'
     return text
+
+
+#: The grains of scripts/bench_coupling.py (YADE) and bench_coupling_lammps.py (LAMMPS, C):
+#: fixed dry spheres of this radius (lu) on a cubic lattice of about this spacing (lu).
+BENCH_R_LU, BENCH_SPACING_LU = 2.0, 4.25
+
+
+def bench_lattice(n):
+    """(box side in nodes, lattice spacing in lu, [(centre m, radius m)]) for n bench grains,
+    k = ceil(n^(1/3)) per side, in a periodic box of ceil(4.25 k) nodes per side."""
+    k = math.ceil(round(n ** (1 / 3), 9))
+    side = math.ceil(BENCH_SPACING_LU * k)
+    a = side / k  # the spacing that tiles the periodic box exactly
+    spheres = []
+    for i in range(n):
+        x, y, z = i % k, (i // k) % k, i // (k * k)
+        spheres.append(((DX * a * (x + 0.5), DX * a * (y + 0.5), DX * a * (z + 0.5)), BENCH_R_LU * DX))
+    return side, a, spheres
 
 
 def dem(spheres, young=1e6, damping=0.0, fixed=False):

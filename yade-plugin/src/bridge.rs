@@ -57,10 +57,6 @@ fn flat(v: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     }
 }
 
-fn lbmdem_err(e: ClientError) -> PyErr {
-    LbmdemError::new_err(e.to_string())
-}
-
 /// One coupled session with `lbm-server serve` (protocol::client::Client).
 ///
 /// `Bridge(scene_toml, ids, radii, positions, ...)` spawns the server, sends the hello and
@@ -110,9 +106,9 @@ impl Bridge {
         resume: Option<PathBuf>,
     ) -> PyResult<Self> {
         let grains = grain_specs(&ids, &radii, materials.as_deref(), &positions, velocities.as_deref(), angular_velocities.as_deref())
-            .map_err(lbmdem_err)?;
-        let hello_timeout = seconds("hello_timeout", hello_timeout).map_err(lbmdem_err)?;
-        let step_timeout = step_timeout.map(|t| seconds("step_timeout", t)).transpose().map_err(lbmdem_err)?;
+            .map_err(|e| raise(e, None))?;
+        let hello_timeout = seconds("hello_timeout", hello_timeout).map_err(|e| raise(e, None))?;
+        let step_timeout = step_timeout.map(|t| seconds("step_timeout", t)).transpose().map_err(|e| raise(e, None))?;
         let session = session.unwrap_or_else(|| new_session("lbmdem"));
         let exe = match server {
             Some(p) => p,
@@ -120,7 +116,7 @@ impl Bridge {
         };
         let log = match log_path {
             Some(p) => p,
-            None => Launch::default_log(out_dir.as_deref(), &session).map_err(lbmdem_err)?,
+            None => Launch::default_log(out_dir.as_deref(), &session).map_err(|e| raise(e, None))?,
         };
         let launch = Launch { exe, log, append_log: resume.is_some(), backend, hello_timeout, step_timeout };
         let who = client.unwrap_or_else(|| format!("lbmdem {}", env!("CARGO_PKG_VERSION")));

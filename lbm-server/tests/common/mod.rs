@@ -10,6 +10,7 @@
 
 pub mod agreement;
 pub mod drive;
+pub mod json;
 pub mod pair;
 pub mod process;
 pub mod yade;

@@ -1,9 +1,10 @@
 """LAMMPS side of the coupling: ``couple()`` puts a running lbm-server behind LAMMPS's
 granular atoms, as ``lbmdem.yade`` does behind YADE's spheres.
 
-    from lbmdem.lammps import couple, open_lammps
+    from lbmdem.lammps import couple, granular_box, open_lammps
     lmp = open_lammps()                          # or lammps.lammps() where liblammps.so exists
-    lmp.commands_string(SETUP)                   # units si, atom_style sphere, pair, fix nve/sphere
+    granular_box(lmp, (sx, sy, sz))              # units si, atom_style sphere, periodic box
+    lmp.commands_string(SETUP)                   # atoms, pair style, fix nve/sphere
     coupling = couple(lmp, "scene.toml", substeps=10)
     coupling.run(1000)                           # lmp.command("run 1000"), then raise a failed exchange
     coupling.close()
@@ -45,7 +46,7 @@ import numpy as np
 from . import coupling
 from ._native import LbmdemError
 
-__all__ = ["couple", "open_lammps", "Coupling"]
+__all__ = ["couple", "granular_box", "open_lammps", "Coupling"]
 
 
 def open_lammps(cmdargs=None):
@@ -72,6 +73,23 @@ def open_lammps(cmdargs=None):
         lammps.core.CDLL = real
 
 
+def granular_box(lmp, size):
+    """Open an empty periodic box of ``size`` (m, 3 numbers, the fluid box's) as ``couple``
+    needs it: ``units si``, ``atom_style sphere`` (radius, omega, torque), an atom map (the
+    coupling finds atoms by tag), velocities on ghost atoms (the granular pair styles ask for
+    them) and one atom type. Atoms, pair style and fixes follow as usual."""
+    sx, sy, sz = size
+    lmp.commands_string(f"""
+units si
+atom_style sphere
+atom_modify map array
+boundary p p p
+comm_modify vel yes
+region box block 0 {sx!r} 0 {sy!r} 0 {sz!r}
+create_box 1 box
+""")
+
+
 def _lammps_version(lmp):
     try:
         return str(lmp.version())
@@ -94,7 +112,7 @@ class Coupling(coupling.Coupling):
         if units != "si":
             raise LbmdemError(f"lbmdem.lammps needs `units si` (the protocol is SI); this LAMMPS run has units {units!r}")
         for name in ("radius", "omega", "torque"):
-            if not lmp.extract_setting(f"{name}_flag" if name != "omega" else "omega_flag"):
+            if not lmp.extract_setting(f"{name}_flag"):
                 raise LbmdemError(f"the atom style has no per-atom {name}: use `atom_style sphere`")
         tags = self._tags()
         if atoms is None:
