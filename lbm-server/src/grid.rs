@@ -117,9 +117,57 @@ pub fn profile(xi: f64, width: f64) -> f64 {
     0.5 + 0.5 * (2.0 * xi / width).tanh()
 }
 
+/// The part of a node's cell on the water side of the phi = 1/2 surface: the node's signed
+/// distance read back through the equilibrium profile, xi = (W/4) ln(phi / (1 - phi)), as
+/// the cell fraction 1/2 + xi clamped to [0, 1] (on a sphere of radius R this reads
+/// 1 / (4 R^2) of the volume high).
+///
+/// Summed over nodes it is the volume inside the sharp interface, which is what the
+/// Young-Laplace solution and a physical water volume mean. The sum of phi is not: it also
+/// counts the profile's excess on curved interfaces (a drop of radius R holds
+/// pi^2 W^2 / (16 R^2) of its volume more) and, much larger, in the wedges where an
+/// interface meets a wall at theta < 90 deg (about (pi^2 W^2 / 96) cot theta per unit of
+/// contact line). docs/validation.md, section 7.
+pub fn sharp_fraction(phi: f64, width: f64) -> f64 {
+    let p = phi.clamp(1e-12, 1.0 - 1e-12);
+    (0.5 + 0.25 * width * (p / (1.0 - p)).ln()).clamp(0.0, 1.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn sharp_volume_of_a_diffuse_drop_is_its_phi_half_sphere() {
+        // A drop of radius R with the equilibrium profile, centre off the nodes. Reference:
+        // 4/3 pi R^3 for the sharp volume, and the sum of phi exceeds it by pi^2 W^2 / (16 R^2)
+        // to leading order (the second moment of the logistic profile times the area): 27 %
+        // at R = 6, W = 4, against 0.7 % for the sharp volume.
+        for (radius, width) in [(6.0, 4.0), (10.0, 4.0), (10.0, 6.0), (16.0, 4.0)] {
+            let n = 2 * (radius as usize + 2 * width as usize);
+            let c = [n as f64 / 2.0 + 0.17, n as f64 / 2.0 - 0.29, n as f64 / 2.0 + 0.41];
+            let (mut sum, mut sharp) = (0.0, 0.0);
+            for z in 0..n {
+                for y in 0..n {
+                    for x in 0..n {
+                        let r = ((x as f64 - c[0]).powi(2) + (y as f64 - c[1]).powi(2) + (z as f64 - c[2]).powi(2)).sqrt();
+                        let phi = profile(radius - r, width);
+                        sum += phi;
+                        sharp += sharp_fraction(phi, width);
+                    }
+                }
+            }
+            let exact = 4.0 / 3.0 * PI * radius.powi(3);
+            let excess = PI * PI * width * width / (16.0 * radius * radius);
+            // The linear cell fraction reads a curved shell high by pi R / 3 (the ramp's first
+            // moment, -1/24, times the shell's area change -8 pi R): 1 / (4 R^2) of the
+            // volume, 0.7 % at R = 6 and 0.1 % at R = 16.
+            let bias = PI * radius / 3.0;
+            assert!(((sharp - exact) / bias - 1.0).abs() < 0.1, "R {radius} W {width}: sharp {sharp:.1} vs {exact:.1} + {bias:.1}");
+            assert!(((sum / exact - 1.0) / excess - 1.0).abs() < 0.1, "R {radius} W {width}: sum of phi {sum:.1}, excess {excess:.3}");
+        }
+    }
 
     #[test]
     fn neighbours_wrap_periodically_for_any_offset() {

@@ -11,7 +11,7 @@
 //! forms.
 
 use crate::backend::{make_solver, Backend};
-use crate::grid::{profile, Dims, Setup};
+use crate::grid::{profile, sharp_fraction, Dims, Setup};
 use crate::particles::{paint, Sphere};
 use crate::physics::params::{Collision, LatticeParams, ViscosityBlend};
 use crate::reference::bridge::{from_gap_volume, Bridge};
@@ -68,7 +68,7 @@ impl BridgeCase {
     }
 
     /// The initial state: a water cylinder of radius a between the two centres, with a
-    /// its volume outside the spheres equals `volume` R^3.
+    /// such that its volume outside the spheres (inside phi = 1/2) equals `volume` R^3.
     pub fn setup(&self) -> Setup {
         let dims = self.dims();
         let [ca, cb] = self.centres(dims);
@@ -84,7 +84,7 @@ impl BridgeCase {
         };
         let mut s = Setup::new(dims, self.params(), vec![0.0; dims.count()]);
         paint(&mut s, &spheres);
-        let volume = |a: f64| (0..dims.count()).filter(|&k| !s.is_solid(k)).map(|k| cyl(a, k)).sum::<f64>();
+        let volume = |a: f64| (0..dims.count()).filter(|&k| !s.is_solid(k)).map(|k| sharp_fraction(cyl(a, k), self.width)).sum::<f64>();
         let (mut lo, mut hi) = (0.0, r);
         for _ in 0..40 {
             let mid = 0.5 * (lo + hi);
@@ -114,18 +114,26 @@ pub struct BridgeResult {
     /// The momentum-exchange (pressure and viscous) part of `force`; the rest is the
     /// contact-line term.
     pub force_fluid: f64,
-    /// Measured water volume / R^3 and the exact bridge for it (None past rupture).
+    /// Water volume / R^3 inside the phi = 1/2 surface (`grid::sharp_fraction`), the exact
+    /// bridge's force for it (None past rupture) and the error of `force` against that.
     pub volume: f64,
     pub reference: Option<f64>,
     pub error: Option<f64>,
+    /// The sum of phi / R^3 and the error against the exact bridge of that volume: what the
+    /// table reported before; the sum also counts the diffuse profile's excess in the
+    /// contact-line wedges, 56 % of the sharp volume at R = 8 (docs/validation.md, section 7).
+    pub volume_phi: f64,
+    pub error_phi_volume: Option<f64>,
     /// Suction u* = (p_air - p_water) R / gamma from the bulk pressures, and the exact one.
     pub suction: f64,
     pub reference_suction: Option<f64>,
     /// Gorge-method force from the relaxed shape, (2 pi gamma y0 + pi y0^2 (p_w - p_a)) /
-    /// (2 pi gamma R), with the neck radius y0 from the water area of the mid-plane: it
-    /// tells a wrong shape (contact angle) from a wrong force integration.
+    /// (2 pi gamma R), with the neck radius y0 from the sharp water area of the mid-plane:
+    /// it tells a wrong shape (contact angle) from a wrong force integration.
     pub force_gorge: f64,
+    /// Neck radius / R, measured and exact.
     pub neck: f64,
+    pub reference_neck: Option<f64>,
     /// Relative change of the force over the last check interval.
     pub change: f64,
     pub seconds: f64,
@@ -167,12 +175,15 @@ pub fn run(case: &BridgeCase, backend: Backend, every: u64, max_steps: u64, tol:
         eprintln!("  {d:?}");
     }
     anyhow::ensure!(d.nonfinite == 0, "bridge R = {} went non-finite", case.radius);
-    let r3 = case.radius.powi(3);
-    let volume = d.water_volume / r3;
-    let exact: Option<Bridge> = from_gap_volume(case.theta_deg, case.gap, volume);
-    let force = 0.5 * (fa + fb);
-    let suction = (d.pressure_air - d.pressure_water) * case.radius / case.sigma;
+    let (r, w) = (case.radius, case.width);
     let f = s.fields()?;
+    let volume = f.phi.iter().map(|&p| sharp_fraction(p, w)).sum::<f64>() / r.powi(3);
+    let volume_phi = d.water_volume / r.powi(3);
+    let exact: Option<Bridge> = from_gap_volume(case.theta_deg, case.gap, volume);
+    let exact_phi: Option<Bridge> = from_gap_volume(case.theta_deg, case.gap, volume_phi);
+    let force = 0.5 * (fa + fb);
+    let suction = (d.pressure_air - d.pressure_water) * r / case.sigma;
+    // Neck: the water area of the mid-plane, interpolated between the two node planes.
     let dims = setup.dims;
     let [ca, cb] = case.centres(dims);
     let zm = 0.5 * (ca[2] + cb[2]);
@@ -180,14 +191,13 @@ pub fn run(case: &BridgeCase, backend: Backend, every: u64, max_steps: u64, tol:
     let mut area = 0.0;
     for y in 0..dims.ny {
         for x in 0..dims.nx {
-            area += (1.0 - t) * f.phi[dims.index(x, y, z0)] + t * f.phi[dims.index(x, y, z0 + 1)];
+            area += (1.0 - t) * sharp_fraction(f.phi[dims.index(x, y, z0)], w) + t * sharp_fraction(f.phi[dims.index(x, y, z0 + 1)], w);
         }
     }
-    let y0 = (area / PI).sqrt();
-    let force_gorge = y0 / case.radius + suction * y0 * y0 / (2.0 * case.radius * case.radius);
+    let neck = (area / PI).sqrt() / r;
     Ok(BridgeResult {
         case: *case,
-        nodes: setup.dims.count(),
+        nodes: dims.count(),
         steps: s.step_count(),
         force,
         force_a: fa,
@@ -197,20 +207,39 @@ pub fn run(case: &BridgeCase, backend: Backend, every: u64, max_steps: u64, tol:
         volume,
         reference: exact.map(|b| b.force),
         error: exact.map(|b| force / b.force - 1.0),
+        volume_phi,
+        error_phi_volume: exact_phi.map(|b| force / b.force - 1.0),
         suction,
         reference_suction: exact.map(|b| b.u_star),
-        force_gorge,
-        neck: y0 / case.radius,
+        force_gorge: neck + 0.5 * suction * neck * neck,
+        neck,
+        reference_neck: exact.map(|b| b.neck),
         change,
         seconds,
-        mlups: setup.dims.count() as f64 * s.step_count() as f64 / seconds / 1e6,
+        mlups: dims.count() as f64 * s.step_count() as f64 / seconds / 1e6,
     })
 }
 
-/// The resolution table users choose dx from: the same bridge (theta 25 deg, gap 0.25 R,
-/// volume 0.4 R^3) at each radius, relaxed to 0.25 % per 250 steps.
-pub fn resolution_table(radii: &[f64], backend: Backend) -> anyhow::Result<Vec<BridgeResult>> {
-    radii.iter().map(|&r| run(&BridgeCase::new(r, 25.0, 0.25, 0.4), backend, 250, 6000, 2.5e-3, false)).collect()
+/// The resolution table users choose dx from: the bridge of volume 0.4 R^3 at each radius,
+/// contact angle and gap / R, relaxed to 0.25 % per 250 steps.
+pub fn resolution_table(radii: &[f64], thetas: &[f64], gaps: &[f64], backend: Backend) -> anyhow::Result<Vec<BridgeResult>> {
+    let mut rows = Vec::new();
+    for &theta in thetas {
+        for &gap in gaps {
+            for &r in radii {
+                let row = run(&BridgeCase::new(r, theta, gap, 0.4), backend, 250, 6000, 2.5e-3, false)?;
+                eprintln!(
+                    "bridge R {r} theta {theta} gap {gap}: F* {:.4}, error {:+.2} % ({} steps, {:.1} s)",
+                    row.force,
+                    100.0 * row.error.unwrap_or(f64::NAN),
+                    row.steps,
+                    row.seconds
+                );
+                rows.push(row);
+            }
+        }
+    }
+    Ok(rows)
 }
 
 /// Cost of the force integration per grain: seconds per `grain_loads` call divided by the
@@ -229,22 +258,45 @@ pub fn load_cost_per_grain(radius: f64, backend: Backend, reps: u32) -> anyhow::
 
 /// A table of `resolution_table` results.
 pub fn format_table(rows: &[BridgeResult]) -> String {
+    let pct = |e: Option<f64>| format!("{:>7.2}%", 100.0 * e.unwrap_or(f64::NAN));
     let mut s = format!(
-        "{:>5} {:>9} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>9} {:>7}\n",
-        "R/lu", "nodes", "steps", "F*", "exact", "error", "Kortew.", "u*", "u*ex", "wall s", "MLUPS"
+        "{:>5} {:>5} {:>5} {:>9} {:>6} {:>7} {:>7} {:>7} {:>8} {:>7} {:>8} {:>6} {:>6} {:>7} {:>6} {:>7} {:>7}\n",
+        "R/lu",
+        "theta",
+        "gap/R",
+        "nodes",
+        "steps",
+        "V",
+        "F*",
+        "exact",
+        "error",
+        "V(sum)",
+        "err(sum)",
+        "neck",
+        "exact",
+        "Kortew.",
+        "u*",
+        "wall s",
+        "MLUPS"
     );
     for r in rows {
         s += &format!(
-            "{:>5} {:>9} {:>7} {:>8.4} {:>8.4} {:>7.2}% {:>8.4} {:>8.3} {:>7.3} {:>9.1} {:>7.2}\n",
+            "{:>5} {:>5} {:>5} {:>9} {:>6} {:>7.4} {:>7.4} {:>7.4} {} {:>7.4} {} {:>6.3} {:>6.3} {:>7.4} {:>6.3} {:>7.1} {:>7.2}\n",
             r.case.radius,
+            r.case.theta_deg,
+            r.case.gap,
             r.nodes,
             r.steps,
+            r.volume,
             r.force,
             r.reference.unwrap_or(f64::NAN),
-            100.0 * r.error.unwrap_or(f64::NAN),
+            pct(r.error),
+            r.volume_phi,
+            pct(r.error_phi_volume),
+            r.neck,
+            r.reference_neck.unwrap_or(f64::NAN),
             r.force_korteweg,
             r.suction,
-            r.reference_suction.unwrap_or(f64::NAN),
             r.seconds,
             r.mlups
         );

@@ -18,11 +18,18 @@ pub struct Args {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Instead of throughput: the two-sphere pendular bridge (theta 25 deg, gap 0.25 R,
-    /// volume 0.4 R^3) at these grain radii in lu, e.g. --bridge 8,12,16,24: force error
-    /// against the exact Young-Laplace bridge, wall time and MLUPS per resolution.
+    /// Instead of throughput: the two-sphere pendular bridge (volume 0.4 R^3, at each
+    /// --bridge-thetas and --bridge-gaps) at these grain radii in lu, e.g. --bridge
+    /// 8,12,16,24: force error against the exact Young-Laplace bridge, wall time and MLUPS
+    /// per resolution.
     #[arg(long, value_delimiter = ',')]
     pub bridge: Vec<f64>,
+    /// Contact angles (deg) of --bridge.
+    #[arg(long, value_delimiter = ',', default_value = "25")]
+    pub bridge_thetas: Vec<f64>,
+    /// Surface gaps / R of --bridge.
+    #[arg(long, value_delimiter = ',', default_value = "0.25")]
+    pub bridge_gaps: Vec<f64>,
     /// Instead of throughput: the cost of one interface sub-shift and one water analysis
     /// (read-back, clusters, suction, area) against one LBM step, on the static drop at the
     /// --sizes grids (the drying-wetting run's extra work).
@@ -76,7 +83,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !args.bridge.is_empty() {
         anyhow::ensure!(args.bridge.iter().all(|&r| (4.0..=64.0).contains(&r)), "--bridge: radii must be 4 to 64 lu");
         let backend = args.backend.unwrap_or_else(lbm_server::backend::Backend::from_env);
-        let rows = lbm_server::bench::bridge::resolution_table(&args.bridge, backend)?;
+        anyhow::ensure!(
+            args.bridge_thetas.iter().all(|&t| t > 0.0 && t < 80.0),
+            "--bridge-thetas: a pendular bridge between equal spheres needs 0 < theta < 80 deg"
+        );
+        anyhow::ensure!(args.bridge_gaps.iter().all(|&g| g > 0.0 && g <= 1.0), "--bridge-gaps: gaps must be in (0, 1] R");
+        let rows = lbm_server::bench::bridge::resolution_table(&args.bridge, &args.bridge_thetas, &args.bridge_gaps, backend)?;
         let cost = lbm_server::bench::bridge::load_cost_per_grain(*args.bridge.last().unwrap_or(&16.0), backend, 10)?;
         if args.json {
             println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "bridge": rows, "load_seconds_per_grain": cost }))?);

@@ -26,6 +26,11 @@ pub struct Bridge {
     pub neck: f64,
 }
 
+/// Longest half profile searched (/ R): a bridge this long spans a gap of about 2 R more
+/// than any rupture distance of a pendular bridge (Lian: (1 + theta / 2) V^(1/3) < 1.3 R
+/// for V < 0.5 R^3), so a profile not at its neck by then has none.
+const MAX_HALF_LENGTH: f64 = 3.0;
+
 /// Profile from the contact line on the left sphere to the neck, RK4 in z with step dz.
 /// Returns (half length in z, integral of rho^2 dz, neck radius), or None if the profile does
 /// not reach a neck (no bridge for these parameters).
@@ -37,11 +42,17 @@ fn half_profile(theta: f64, u_star: f64, delta: f64, dz: f64) -> Option<(f64, f6
         // of the mid-plane for a pendular bridge between equal spheres.
         return None;
     }
-    let f = |rho: f64, rp: f64| (1.0 + rp * rp) / rho + u_star * (1.0 + rp * rp).powf(1.5);
+    let f = |rho: f64, rp: f64| {
+        let q = 1.0 + rp * rp;
+        q / rho + u_star * q * q.sqrt()
+    };
     let (mut z, mut vol) = (0.0, 0.0);
     for _ in 0..2_000_000 {
         if rp >= 0.0 {
             return Some((z, vol, rho));
+        }
+        if z > MAX_HALF_LENGTH {
+            return None;
         }
         let (k1r, k1p) = (rp, f(rho, rp));
         let (k2r, k2p) = (rp + 0.5 * dz * k1p, f(rho + 0.5 * dz * k1r, rp + 0.5 * dz * k1p));
@@ -70,7 +81,7 @@ fn half_profile(theta: f64, u_star: f64, delta: f64, dz: f64) -> Option<(f64, f6
 pub fn from_suction(theta_deg: f64, u_star: f64, delta_deg: f64) -> Option<Bridge> {
     let (th, d) = (theta_deg.to_radians(), delta_deg.to_radians());
     // The half bridge is about (1 - cos delta) long: a thousand steps over it.
-    let (zh, int_rho2, neck) = half_profile(th, u_star, d, (1e-3 * (1.0 - d.cos())).clamp(1e-9, 1e-4))?;
+    let (zh, int_rho2, neck) = half_profile(th, u_star, d, (1e-3 * (1.0 - d.cos())).clamp(1e-6, 1e-4))?;
     let cap = PI / 3.0 * (1.0 - d.cos()).powi(2) * (2.0 + d.cos());
     let gap = 2.0 * (zh - (1.0 - d.cos()));
     let volume = 2.0 * (PI * int_rho2 - cap);
@@ -125,8 +136,12 @@ pub fn from_gap_volume(theta_deg: f64, gap: f64, volume: f64) -> Option<Bridge> 
         from_suction(theta_deg, u, delta)
     };
     let top = (89.0 - theta_deg).min(70.0);
-    let deltas: Vec<f64> = (0..=140).map(|k| 0.5 + (top - 0.5) * k as f64 / 140.0).collect();
-    let delta = first_root(&deltas, |d| for_delta(d).map(|b| b.volume - volume))?;
+    // The volume grows monotonically with delta on the physical branch: a coarse scan (about
+    // 2 deg) finds the root in most cases, the fine one where the branch is narrow (near
+    // rupture).
+    let scan = |n: usize| -> Vec<f64> { (0..=n).map(|k| 0.5 + (top - 0.5) * k as f64 / n as f64).collect() };
+    let g = |d: f64| for_delta(d).map(|b| b.volume - volume);
+    let delta = first_root(&scan(35), g).or_else(|| first_root(&scan(140), g))?;
     for_delta(delta)
 }
 
