@@ -167,7 +167,7 @@ COLUMNS = ["point", "phase", "saturation", "saturation_domain", "suction_kpa", "
            "p_total_kpa", "p_cont_kpa", "porosity", "clusters", "bubbles", "largest_cluster_share", "unresolved_share",
            "dxi_lu", "relax_steps", "converged", "interface_speed_lu", "max_speed_lu", "unbalanced",
            "water_change_rel", "lbm_steps", "dem_iterations", "wall_s", "suction_drift_kpa", "suction_lag_kpa",
-           "pressure_spread_kpa"]
+           "pressure_spread_kpa", "saturation_sharp"]
 
 
 TRACE_COLUMNS = ["point", "phase", "lbm_step", "relax_steps", "saturation", "suction_kpa", "pressure_spread_kpa",
@@ -332,7 +332,8 @@ class Run:
                kpa(st["p_cap_grain"]), kpa(-st["p"]), kpa(-st["p_cont"]), self.sample.porosity(), analysis["clusters"], analysis["bubbles"],
                analysis["largest_cluster_share"], analysis["unresolved_share"], dxi, r["steps"], int(r["converged"]),
                r["interface_speed"], r["flow_speed"], r["unbalanced"], info["water_change_rel"], info["lbm_steps_total"], self.O.iter,
-               time.time() - self.started, kpa(r["drift"]), kpa(r["lag"]), kpa(analysis["pressure_spread"])]
+               time.time() - self.started, kpa(r["drift"]), kpa(r["lag"]), kpa(analysis["pressure_spread"]),
+               analysis["water_volume_sharp"] / self.sample.pore_volume()]
         self.rows.append(row)
         self.csv.writerow(row)
         self.csv_file.flush()

@@ -127,7 +127,7 @@ fn saturation_follows_the_shifts_and_relaxation_keeps_the_water() {
     let mut s = solver(&setup);
     let crit = Criterion { max_steps: 1500, ..Default::default() };
     let r0 = relax(s.as_mut(), &crit, width).expect("relax");
-    let sr = |s: &mut dyn Solver| water_state(&s.fields().expect("fields"), [true; 3]).saturation;
+    let sr = |s: &mut dyn Solver| water_state(&s.fields().expect("fields"), [true; 3], width).saturation;
     let mut last = sr(s.as_mut());
     println!("start: Sr {last:.4} after {} steps (converged {})", r0.steps, r0.converged);
     let mut rows = Vec::new();

@@ -82,6 +82,14 @@ fn default_run_shows_drying_suction_above_wetting() {
         assert!(s > last, "wetting: Sr fell from {last} to {s}");
         last = s;
     }
+    // The water inside phi = 1/2 against the sum of phi: at theta 25 deg every contact line
+    // holds a positive wedge excess in the sum ((pi^2 W^2 / 96) cot theta per unit length,
+    // docs/validation.md 7.1), so the sharp Sr is the lower one; measured 0.74-0.79 of it on a
+    // 12-grain slice of this run (grains of R 4-5.4 lu).
+    for r in &rs {
+        let (sum, sharp) = (num(r, "saturation"), num(r, "saturation_sharp"));
+        assert!(sharp < sum && sharp > 0.5 * sum, "point {}: sharp Sr {sharp} vs Sr {sum}", r["point"]);
+    }
     // Eq. 11 against the grain-force form.
     for r in &rs {
         let (a, b) = (num(r, "p_cap_kpa"), num(r, "p_cap_grain_kpa"));

@@ -194,6 +194,11 @@ pub struct ReplyHeader {
     /// Root mean square deviation of the bulk water pressures from their cluster's mean
     /// (Pa; NaN without a resolved cluster): zero at capillary equilibrium.
     pub pressure_spread_pa: f64,
+    /// Water inside the phi = 1/2 surface (m^3): the volume the interfaces' shapes and the
+    /// grains' forces follow. `water_volume_m3` (the sum of phi) also counts the diffuse
+    /// profile's water in the wedges at contact lines, up to twice as much in small bridges
+    /// on grains of R = 8-11 lattice units (docs/validation.md, section 7.1).
+    pub water_volume_sharp_m3: f64,
     /// UTF-8 message, zero-padded: the error for `Status::Error`, else empty.
     pub message: [u8; MESSAGE_BYTES],
 }
@@ -228,6 +233,7 @@ impl Default for ReplyHeader {
             motion_interval_s: 0.0,
             kinetic_energy_j: 0.0,
             pressure_spread_pa: f64::NAN,
+            water_volume_sharp_m3: 0.0,
             message: [0; MESSAGE_BYTES],
         }
     }
@@ -267,7 +273,7 @@ mod tests {
         assert_eq!(std::mem::size_of::<GrainState>(), 88);
         assert_eq!(std::mem::size_of::<GrainLoad>(), 64);
         assert_eq!(std::mem::size_of::<StepHeader>(), 64);
-        assert_eq!(std::mem::size_of::<ReplyHeader>(), 208 + MESSAGE_BYTES);
+        assert_eq!(std::mem::size_of::<ReplyHeader>(), 216 + MESSAGE_BYTES);
         for a in [
             std::mem::align_of::<GrainState>(),
             std::mem::align_of::<GrainLoad>(),

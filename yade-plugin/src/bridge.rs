@@ -208,6 +208,7 @@ impl Bridge {
                 "motion_interval" => h.motion_interval_s,
                 "kinetic_energy" => h.kinetic_energy_j,
                 "pressure_spread" => h.pressure_spread_pa,
+                "water_volume_sharp" => h.water_volume_sharp_m3,
             });
             info.set_item("analysis", analysis)?;
         }

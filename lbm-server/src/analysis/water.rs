@@ -21,7 +21,7 @@
 //! creeps through narrow throats from high to low pressure (process::relax).
 
 use super::clusters::{components, Components, Connectivity};
-use crate::grid::FLUID;
+use crate::grid::{sharp_fraction, FLUID};
 use crate::solver::{Fields, BULK};
 
 /// Components smaller than this many nodes are not counted as water clusters or air
@@ -49,6 +49,11 @@ pub struct Cluster {
 pub struct WaterState {
     /// Sum of phi over fluid nodes.
     pub water_volume: f64,
+    /// Water inside the phi = 1/2 surface (`grid::sharp_fraction` summed over fluid nodes):
+    /// the volume the interfaces' shapes and the grains' forces follow; the sum of phi also
+    /// counts the diffuse profile's water in the wedges at contact lines (docs/validation.md,
+    /// section 7.1).
+    pub water_volume_sharp: f64,
     /// Fluid (pore) nodes.
     pub pore_volume: f64,
     /// water_volume / pore_volume.
@@ -92,8 +97,8 @@ impl WaterState {
     }
 }
 
-/// Analyse the fields (`periodic`: the domain's periodic axes).
-pub fn water_state(f: &Fields, periodic: [bool; 3]) -> WaterState {
+/// Analyse the fields (`periodic`: the domain's periodic axes; `width`: the interface width W).
+pub fn water_state(f: &Fields, periodic: [bool; 3], width: f64) -> WaterState {
     let n = f.dims.count();
     let fluid = |k: usize| f.flags[k] == FLUID;
     let water_mask: Vec<bool> = (0..n).map(|k| fluid(k) && f.phi[k] > 0.5).collect();
@@ -105,10 +110,11 @@ pub fn water_state(f: &Fields, periodic: [bool; 3]) -> WaterState {
     let mut p_sum = vec![0.0; water.count()];
     let mut p2_sum = vec![0.0; water.count()];
     let mut p_n = vec![0usize; water.count()];
-    let (mut water_volume, mut pores, mut pa_sum, mut pa_n) = (0.0, 0.0, 0.0, 0usize);
+    let (mut water_volume, mut water_volume_sharp, mut pores, mut pa_sum, mut pa_n) = (0.0, 0.0, 0.0, 0.0, 0usize);
     for k in (0..n).filter(|&k| fluid(k)) {
         let phi = f.phi[k];
         water_volume += phi;
+        water_volume_sharp += sharp_fraction(phi, width);
         pores += 1.0;
         if phi < BULK {
             pa_sum += f.pressure[k];
@@ -160,6 +166,7 @@ pub fn water_state(f: &Fields, periodic: [bool; 3]) -> WaterState {
     }
     WaterState {
         water_volume,
+        water_volume_sharp,
         pore_volume: pores,
         saturation: if pores > 0.0 { water_volume / pores } else { 0.0 },
         clusters,
@@ -201,10 +208,12 @@ mod tests {
 
     #[test]
     fn suction_is_the_volume_weighted_mean_of_eq_10() {
-        let w = water_state(&two_clusters(), [true; 3]);
+        let w = water_state(&two_clusters(), [true; 3], 4.0);
         assert_eq!(w.clusters.len(), 2);
         let (v1, v2) = (64.0, 27.0);
         assert_eq!(w.water_volume, v1 + v2);
+        // Sharp fields (phi 0 or 1): the water inside phi = 1/2 is the sum of phi.
+        assert_eq!(w.water_volume_sharp, w.water_volume);
         assert_eq!(w.pore_volume, 12.0 * 64.0 - 1.0);
         assert!((w.saturation - (v1 + v2) / 767.0).abs() < 1e-15);
         // s = [(0.01 + 0.02) 64 + (0.01 - 0.005) 27] / 91
@@ -232,7 +241,7 @@ mod tests {
                 f.pressure[k] = -0.02 + g * (x as f64 - 2.5);
             }
         }
-        let w = water_state(&f, [true; 3]);
+        let w = water_state(&f, [true; 3], 4.0);
         // x - 2.5 in {-1.5, -0.5, 0.5, 1.5}: mean square 5/4
         let rms1 = g * 1.25f64.sqrt();
         assert!((w.clusters[0].pressure_rms.expect("rms") - rms1).abs() < 1e-12);
@@ -252,7 +261,7 @@ mod tests {
         // a lone water node and a lone air node sealed in water
         f.phi[dims.index(10, 6, 6)] = 1.0;
         f.phi[dims.index(3, 3, 3)] = 0.0;
-        let w = water_state(&f, [true; 3]);
+        let w = water_state(&f, [true; 3], 4.0);
         assert_eq!((w.clusters.len(), w.cluster_count()), (3, 2));
         assert_eq!((w.air_sizes.len(), w.bubbles()), (2, 0));
         assert!((w.water_volume - 91.0).abs() < 1e-12);
@@ -270,7 +279,7 @@ mod tests {
                 f.pressure[k] = 7.0;
             }
         }
-        let w = water_state(&f, [true; 3]);
+        let w = water_state(&f, [true; 3], 4.0);
         let want = (0.03 * 64.0 + 0.005 * 27.0) / 91.0;
         // Cluster volumes include the shell's water (spread in proportion)...
         let total: f64 = w.clusters.iter().map(|c| c.volume).sum();
@@ -286,7 +295,7 @@ mod tests {
         // One node at phi 0.8: water, but no bulk.
         f.phi[dims.index(3, 3, 3)] = 0.8;
         f.pressure.iter_mut().for_each(|p| *p = 0.01);
-        let w = water_state(&f, [true; 3]);
+        let w = water_state(&f, [true; 3], 4.0);
         assert_eq!(w.clusters.len(), 1);
         assert_eq!(w.clusters[0].pressure, None);
         assert_eq!(w.suction, None);

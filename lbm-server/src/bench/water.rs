@@ -49,7 +49,7 @@ pub fn water_cost(sizes: &[usize], steps: u64) -> anyhow::Result<Vec<WaterCost>>
         let width = setup.params.width;
         let analysis_ms = time_ms(3, || {
             let f = s.fields()?;
-            let w = crate::analysis::water::water_state(&f, [true; 3]);
+            let w = crate::analysis::water::water_state(&f, [true; 3], width);
             let area = crate::process::relax::interface_area(&f, width);
             anyhow::ensure!(w.cluster_count() == 1 && area > 0.0, "bench drop {n}^3: {} clusters", w.cluster_count());
             Ok(())

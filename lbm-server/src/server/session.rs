@@ -399,7 +399,7 @@ impl Session {
         let fields = self.solver.fields()?;
         let periodic = std::array::from_fn(|a| self.scene.geometry.periodic(a));
         let width = self.scene.params.width;
-        let state = crate::analysis::water::water_state(&fields, periodic);
+        let state = crate::analysis::water::water_state(&fields, periodic, width);
         let area = crate::process::relax::interface_area(&fields, width);
         let step = self.solver.step_count();
         let (motion, interval) = match &self.analysis {
@@ -475,6 +475,7 @@ impl Session {
             r.motion_interval_s = u.time_s(a.interval as f64);
             r.kinetic_energy_j = u.to_si(Quantity::Energy, a.kinetic_energy);
             r.pressure_spread_pa = w.pressure_spread.map_or(f64::NAN, |p| u.pressure_pa(p));
+            r.water_volume_sharp_m3 = u.volume_m3(w.water_volume_sharp);
         }
         r
     }

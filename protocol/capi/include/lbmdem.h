@@ -33,7 +33,7 @@ extern "C" {
 #endif
 
 /* Protocol version of this header (lbmdem_protocol_version() says the library's). */
-#define LBMDEM_PROTOCOL_VERSION 3u
+#define LBMDEM_PROTOCOL_VERSION 4u
 
 /* Request flags for lbmdem_exchange (protocol/src/wire.rs). */
 #define LBMDEM_FLAG_DIAGNOSTICS 1u /* reductions and guards on this exchange */
@@ -89,6 +89,7 @@ typedef struct lbmdem_reply {
     double motion_interval_s;
     double kinetic_energy_j;
     double pressure_spread_pa;
+    double water_volume_sharp_m3; /* water inside phi = 1/2; water_volume_m3 is the sum of phi */
     char message[512];
 } lbmdem_reply;
 
@@ -119,7 +120,7 @@ void lbmdem_close(lbmdem_session *session);
 const char *lbmdem_last_error(void);
 
 uint32_t lbmdem_protocol_version(void);
-size_t lbmdem_reply_size(void); /* sizeof(lbmdem_reply) in the library: 720 */
+size_t lbmdem_reply_size(void); /* sizeof(lbmdem_reply) in the library: 728 */
 
 double lbmdem_dx(const lbmdem_session *session);             /* lattice spacing (m) */
 double lbmdem_dt(const lbmdem_session *session);             /* LBM time step (s) */

@@ -322,7 +322,7 @@ pub extern "C" fn lbmdem_protocol_version() -> u32 {
     protocol::PROTOCOL_VERSION
 }
 
-/// `sizeof(lbmdem_reply)` as this library has it (720).
+/// `sizeof(lbmdem_reply)` as this library has it (728).
 #[no_mangle]
 #[allow(unsafe_code)]
 pub extern "C" fn lbmdem_reply_size() -> usize {

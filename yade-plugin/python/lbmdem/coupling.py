@@ -111,7 +111,8 @@ class Coupling:
         paper eq. 10), clusters, bubbles, largest_cluster_share, unresolved_share,
         interface_area (m^2), interface_motion (m since the previous analysis, NaN at the
         first), motion_interval (s), kinetic_energy (J), pressure_spread (Pa: RMS deviation of
-        the bulk water pressures from their cluster's mean, zero at capillary equilibrium)
+        the bulk water pressures from their cluster's mean, zero at capillary equilibrium),
+        water_volume_sharp (m^3 inside phi = 1/2; ``last['water_volume']`` is the sum of phi)
         and step. The same exchange computes fresh diagnostics (``last['max_mach']``)."""
         self._flags |= FLAG_ANALYSIS | FLAG_DIAGNOSTICS
 
