@@ -13,6 +13,8 @@
 mod common;
 use common::*;
 use lbm_server::bench::bridge::{run, BridgeCase};
+use lbm_server::grid::{profile, Dims, Setup};
+use lbm_server::particles::{paint, Sphere};
 use lbm_server::reference::bridge::from_gap_volume;
 
 /// (R lu, theta deg, gap / R, bound on the force error). Measured (docs/validation.md,
@@ -142,4 +144,52 @@ fn translating_bridge_feels_the_force_at_rest() {
         forces.push(f);
     }
     assert!((forces[1] / forces[0] - 1.0).abs() < 0.05, "moving {:.4} vs rest {:.4}", forces[1], forces[0]);
+}
+
+#[test]
+fn a_sessile_drop_pulls_its_grain_with_no_net_force() {
+    // Reference: momentum balance. A drop at rest on a fixed sphere (no gravity) exerts no
+    // net force on it: the contact-line pull of eq. 7 balances the Laplace pressure on the
+    // wetted cap, each 2 pi gamma r_cl^2 / R_drop along the axis. Measured with eq. 7 at
+    // R = 8, drop radius 8, 2000 steps, density ratio 1000: -0.120 (25 deg) and -0.041
+    // (40 deg) of 2 pi gamma r_cl, the line term about 15 % short of the pressure term at
+    // 25 deg; the Korteweg cross-check -0.031 and -0.017 (docs/validation.md, section 7.1,
+    // item 5). The bound holds what is true now; a line term that follows the sharp
+    // contact line should bring it under 0.02.
+    let _t = Timer::start("a_sessile_drop_pulls_its_grain_with_no_net_force");
+    for (theta, bound) in [(25.0, 0.15), (40.0, 0.06)] {
+        let (rs, r0) = (8.0_f64, 8.0_f64);
+        let n = (2.0 * (rs + r0) + 12.0) as usize;
+        let dims = Dims::new(n, n, n);
+        let case = BridgeCase::new(rs, theta, 0.25, 0.4);
+        let p = case.params();
+        let c = n as f64 / 2.0 - 0.5;
+        let cs = [c + 0.13, c + 0.07, c - 0.11];
+        // The cap of the imposed angle (law of cosines) on top of the grain.
+        let d0 = (rs * rs + r0 * r0 - 2.0 * rs * r0 * f64::to_radians(theta).cos()).sqrt();
+        let cd = [cs[0], cs[1], cs[2] + d0];
+        let phi = (0..dims.count())
+            .map(|k| {
+                let x = dims.coords(k);
+                let d = (0..3).map(|a| (x[a] as f64 - cd[a]).powi(2)).sum::<f64>().sqrt();
+                profile(r0 - d, p.width)
+            })
+            .collect();
+        let mut setup = Setup::new(dims, p, phi);
+        paint(&mut setup, &[Sphere::new(cs, rs, 0)]);
+        let mut s = solver(&setup);
+        s.advance(2000).expect("advance");
+        let l = s.grain_loads().expect("loads");
+        let alpha = ((rs * rs + d0 * d0 - r0 * r0) / (2.0 * rs * d0)).acos();
+        let scale = 2.0 * std::f64::consts::PI * case.sigma * rs * alpha.sin();
+        let [fx, fy, fz] = l[0].force.map(|f| f / scale);
+        let (fluid, korteweg) = (l[0].force_fluid[2] / scale, l[0].force_korteweg[2] / scale);
+        println!(
+            "theta {theta}: net F_z {fz:+.4} (pressure {fluid:+.4}, line {:+.4}; Korteweg {korteweg:+.4}), sideways {fx:+.4} {fy:+.4} of 2 pi gamma r_cl",
+            fz - fluid
+        );
+        assert!(fz.abs() < bound, "theta {theta}: net axial force {fz:.4} of 2 pi gamma r_cl");
+        assert!(fluid < -0.5 && fz - fluid > 0.5, "theta {theta}: pressure {fluid:.4} and line {:.4} must each be large", fz - fluid);
+        assert!(fx.abs() < 0.01 && fy.abs() < 0.01, "theta {theta}: sideways {fx:.4} {fy:.4}");
+    }
 }
