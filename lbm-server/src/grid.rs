@@ -127,7 +127,7 @@ pub fn profile(xi: f64, width: f64) -> f64 {
 /// counts the profile's excess on curved interfaces (a drop of radius R holds
 /// pi^2 W^2 / (16 R^2) of its volume more) and, much larger, in the wedges where an
 /// interface meets a wall at theta < 90 deg (about (pi^2 W^2 / 96) cot theta per unit of
-/// contact line). docs/validation.md, section 7.
+/// contact line). docs/validation.md, section 7.1.
 pub fn sharp_fraction(phi: f64, width: f64) -> f64 {
     let p = phi.clamp(1e-12, 1.0 - 1e-12);
     (0.5 + 0.25 * width * (p / (1.0 - p)).ln()).clamp(0.0, 1.0)

@@ -121,7 +121,8 @@ pub struct BridgeResult {
     pub error: Option<f64>,
     /// The sum of phi / R^3 and the error against the exact bridge of that volume: what the
     /// table reported before; the sum also counts the diffuse profile's excess in the
-    /// contact-line wedges, 56 % of the sharp volume at R = 8 (docs/validation.md, section 7).
+    /// contact-line wedges, about as much again as the sharp volume at R = 8
+    /// (docs/validation.md, section 7.1).
     pub volume_phi: f64,
     pub error_phi_volume: Option<f64>,
     /// Suction u* = (p_air - p_water) R / gamma from the bulk pressures, and the exact one.
@@ -260,7 +261,7 @@ pub fn load_cost_per_grain(radius: f64, backend: Backend, reps: u32) -> anyhow::
 pub fn format_table(rows: &[BridgeResult]) -> String {
     let pct = |e: Option<f64>| format!("{:>7.2}%", 100.0 * e.unwrap_or(f64::NAN));
     let mut s = format!(
-        "{:>5} {:>5} {:>5} {:>9} {:>6} {:>7} {:>7} {:>7} {:>8} {:>7} {:>8} {:>6} {:>6} {:>7} {:>6} {:>7} {:>7}\n",
+        "{:>5} {:>5} {:>5} {:>9} {:>6} {:>7} {:>7} {:>7} {:>8} {:>7} {:>8} {:>6} {:>7} {:>7} {:>6} {:>7} {:>7}\n",
         "R/lu",
         "theta",
         "gap/R",
@@ -273,7 +274,7 @@ pub fn format_table(rows: &[BridgeResult]) -> String {
         "V(sum)",
         "err(sum)",
         "neck",
-        "exact",
+        "neck ex",
         "Kortew.",
         "u*",
         "wall s",
@@ -281,7 +282,7 @@ pub fn format_table(rows: &[BridgeResult]) -> String {
     );
     for r in rows {
         s += &format!(
-            "{:>5} {:>5} {:>5} {:>9} {:>6} {:>7.4} {:>7.4} {:>7.4} {} {:>7.4} {} {:>6.3} {:>6.3} {:>7.4} {:>6.3} {:>7.1} {:>7.2}\n",
+            "{:>5} {:>5} {:>5} {:>9} {:>6} {:>7.4} {:>7.4} {:>7.4} {} {:>7.4} {} {:>6.3} {:>7.3} {:>7.4} {:>6.3} {:>7.1} {:>7.2}\n",
             r.case.radius,
             r.case.theta_deg,
             r.case.gap,
