@@ -280,8 +280,9 @@ class Run:
         self.exchanges(1)
         return self.coupling.analysis, self.coupling.last
 
-    def saturation(self, info):
-        return info["water_volume"] / self.sample.pore_volume()
+    def saturation(self, water_volume):
+        """Sr of a water volume (m^3) in the walls' box."""
+        return water_volume / self.sample.pore_volume()
 
     def relax(self):
         """Run until converged (see scripts/hysteresis.py), at most --relax-max LBM steps
@@ -301,7 +302,7 @@ class Run:
             flow_speed = info["max_mach"] / math.sqrt(3.0)
             unbalanced = utils.unbalancedForce()
             pending = info["shift_pending"]
-            self.trace.writerow([self.points, self.phase, info["lbm_steps_total"], steps, self.saturation(info),
+            self.trace.writerow([self.points, self.phase, info["lbm_steps_total"], steps, self.saturation(info["water_volume"]),
                                  analysis["suction"] / 1000.0, analysis["pressure_spread"] / 1000.0, interface_speed,
                                  flow_speed, unbalanced])
             self.trace_file.flush()
@@ -324,7 +325,7 @@ class Run:
     def record(self, dxi, r):
         analysis, info = r["analysis"], r["info"]
         st = stresses(self.O, self.sample.walls, self.sample.spheres, self.coupling.forces)
-        sr = self.saturation(info)
+        sr = self.saturation(info["water_volume"])
         self.sr = sr
         kpa = lambda x: x / 1000.0  # noqa: E731
         phase = self.phase
@@ -333,7 +334,7 @@ class Run:
                analysis["largest_cluster_share"], analysis["unresolved_share"], dxi, r["steps"], int(r["converged"]),
                r["interface_speed"], r["flow_speed"], r["unbalanced"], info["water_change_rel"], info["lbm_steps_total"], self.O.iter,
                time.time() - self.started, kpa(r["drift"]), kpa(r["lag"]), kpa(analysis["pressure_spread"]),
-               analysis["water_volume_sharp"] / self.sample.pore_volume()]
+               self.saturation(analysis["water_volume_sharp"])]
         self.rows.append(row)
         self.csv.writerow(row)
         self.csv_file.flush()

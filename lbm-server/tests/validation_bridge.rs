@@ -13,8 +13,7 @@
 mod common;
 use common::*;
 use lbm_server::bench::bridge::{run, BridgeCase};
-use lbm_server::grid::{profile, Dims, Setup};
-use lbm_server::particles::{paint, Sphere};
+use lbm_server::grid::Dims;
 use lbm_server::reference::bridge::from_gap_volume;
 
 /// (R lu, theta deg, gap / R, bound on the force error). Measured (docs/validation.md,
@@ -165,18 +164,7 @@ fn a_sessile_drop_pulls_its_grain_with_no_net_force() {
         let p = case.params();
         let c = n as f64 / 2.0 - 0.5;
         let cs = [c + 0.13, c + 0.07, c - 0.11];
-        // The cap of the imposed angle (law of cosines) on top of the grain.
-        let d0 = (rs * rs + r0 * r0 - 2.0 * rs * r0 * f64::to_radians(theta).cos()).sqrt();
-        let cd = [cs[0], cs[1], cs[2] + d0];
-        let phi = (0..dims.count())
-            .map(|k| {
-                let x = dims.coords(k);
-                let d = (0..3).map(|a| (x[a] as f64 - cd[a]).powi(2)).sum::<f64>().sqrt();
-                profile(r0 - d, p.width)
-            })
-            .collect();
-        let mut setup = Setup::new(dims, p, phi);
-        paint(&mut setup, &[Sphere::new(cs, rs, 0)]);
+        let (setup, d0) = sessile_drop(dims, p, cs, rs, r0, theta, [0.0, 0.0, 1.0]);
         let mut s = solver(&setup);
         s.advance(2000).expect("advance");
         let l = s.grain_loads().expect("loads");

@@ -20,8 +20,8 @@
 
 mod common;
 use common::*;
-use lbm_server::grid::{profile, Dims, Setup};
-use lbm_server::particles::{min_image, paint, Sphere};
+use lbm_server::grid::Dims;
+use lbm_server::particles::min_image;
 
 /// Algebraic sphere fit: |x|^2 = 2 c.x + k, radius^2 = k + |c|^2.
 fn fit_sphere(pts: &[[f64; 3]]) -> ([f64; 3], f64) {
@@ -59,20 +59,7 @@ fn apparent_angle(theta_deg: f64, n: usize, rs: f64, r0: f64) -> f64 {
     p.collision = lbm_server::physics::params::Collision::Trt;
     p.contact_angles = vec![theta_deg.to_radians()];
     let cs = [n as f64 / 2.0 - 0.5; 3];
-    let dir = [1.0 / 3f64.sqrt(); 3];
-    // Start from the cap of the imposed angle (law of cosines), so the run only relaxes.
-    let d0 = (rs * rs + r0 * r0 - 2.0 * rs * r0 * theta_deg.to_radians().cos()).sqrt();
-    let cd0: Vec<f64> = (0..3).map(|a| cs[a] + dir[a] * d0).collect();
-    let phi = (0..dims.count())
-        .map(|k| {
-            let x = dims.coords(k);
-            let d = (0..3).map(|a| (x[a] as f64 - cd0[a]).powi(2)).sum::<f64>().sqrt();
-            profile(r0 - d, p.width)
-        })
-        .collect();
-    let mut setup = Setup::new(dims, p, phi);
-    let grain = Sphere::new(cs, rs, 0);
-    paint(&mut setup, &[grain]);
+    let (setup, _) = sessile_drop(dims, p, cs, rs, r0, theta_deg, [1.0 / 3f64.sqrt(); 3]);
     let mut s = solver(&setup);
     s.advance(4000).expect("advance");
     let f = s.fields().expect("fields");

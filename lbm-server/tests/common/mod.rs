@@ -17,6 +17,7 @@ pub mod yade;
 
 use lbm_server::backend::{make_solver, Backend};
 use lbm_server::grid::{profile, Dims, Flag, Setup, FLUID};
+use lbm_server::particles::{paint, Sphere};
 use lbm_server::physics::params::LatticeParams;
 use lbm_server::solver::{Fields, Solver};
 use std::io::Write;
@@ -72,6 +73,25 @@ pub fn sphere_setup(dims: Dims, p: LatticeParams, c: [f64; 3], r: f64, water_ins
     let mut s = Setup::new(dims, p, phi);
     s.pstar = pstar;
     s
+}
+
+/// A drop of radius `r0` on a fixed sphere (centre `cs`, radius `rs`) along the unit
+/// direction `dir`, started as the cap of contact angle `theta_deg` so that a run only
+/// relaxes: the drop's centre is d0 = sqrt(rs^2 + r0^2 - 2 rs r0 cos theta) from the
+/// sphere's (law of cosines). The grain is painted; returns the setup and d0.
+pub fn sessile_drop(dims: Dims, p: LatticeParams, cs: [f64; 3], rs: f64, r0: f64, theta_deg: f64, dir: [f64; 3]) -> (Setup, f64) {
+    let d0 = (rs * rs + r0 * r0 - 2.0 * rs * r0 * theta_deg.to_radians().cos()).sqrt();
+    let cd: [f64; 3] = std::array::from_fn(|a| cs[a] + dir[a] * d0);
+    let phi = (0..dims.count())
+        .map(|k| {
+            let x = dims.coords(k);
+            let d = (0..3).map(|a| (x[a] as f64 - cd[a]).powi(2)).sum::<f64>().sqrt();
+            profile(r0 - d, p.width)
+        })
+        .collect();
+    let mut setup = Setup::new(dims, p, phi);
+    paint(&mut setup, &[Sphere::new(cs, rs, 0)]);
+    (setup, d0)
 }
 
 /// Mark every node of z-layer `z` as solid material `mat` (flag `mat + 1`).
