@@ -37,6 +37,18 @@ impl Dims {
     pub fn neighbour(&self, n: usize, e: [i32; 3]) -> usize {
         self.neighbour_at(self.coords(n), e)
     }
+    /// The 8 corners of the cell around node coordinates `x` (periodic): each corner's node,
+    /// trilinear weight and coordinates unwrapped next to `x`.
+    pub fn cell_corners(&self, x: [f64; 3]) -> [(usize, f64, [f64; 3]); 8] {
+        let base = x.map(f64::floor);
+        std::array::from_fn(|corner| {
+            let o = [corner & 1, (corner >> 1) & 1, (corner >> 2) & 1];
+            let at: [f64; 3] = std::array::from_fn(|a| base[a] + o[a] as f64);
+            let w = (0..3).map(|a| if o[a] == 1 { x[a] - base[a] } else { 1.0 - (x[a] - base[a]) }).product();
+            (self.neighbour_at([0, 0, 0], at.map(|c| c as i32)), w, at)
+        })
+    }
+
     /// Periodic neighbour of the node at `c` along integer offset e: for a node whose
     /// neighbours are all wanted, the coordinates' divisions are done once.
     #[inline]

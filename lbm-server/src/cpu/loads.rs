@@ -1,11 +1,14 @@
 //! Force and torque on each grain (paper eq. 7, particles::loads), summed over the links
-//! from fluid nodes into the grain's boundary solids; forces.wgsl is the GPU's twin.
+//! from fluid nodes into the grain's boundary solids and, for the sharp contact line and
+//! wet cap, over the grain's geodesic mesh (particles::contact_line); forces.wgsl is the
+//! GPU's twin.
 
 use super::real::Real;
 use super::stencil::Stencil;
 use super::{neg, Engine};
-use crate::particles::loads::LOAD_WORDS;
-use crate::particles::{min_image, GrainLoad};
+use crate::particles::contact_line::{cut, divisions, face_triangles, vertex, FACES};
+use crate::particles::loads::{LOAD_WORDS, PURE_PHASE};
+use crate::particles::{min_image, GrainLoad, Sphere};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
@@ -36,7 +39,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let p = &self.p;
         let sp = &self.map.grains[h];
         let centre = Vector3::from(sp.centre);
-        let (beta, kappa, gamma) = (p.beta(), p.kappa(), p.sigma);
+        let (beta, kappa) = (p.beta(), p.kappa());
         // (fluid node, direction into the solid, the solid)
         let mut links: Vec<(usize, usize, usize)> = Vec::with_capacity(6 * self.map.segments[h].len());
         for &s in &self.map.segments[h] {
@@ -52,22 +55,22 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         links.sort_unstable();
         let mut w = [0.0; LOAD_WORDS];
         let mut node = usize::MAX;
-        let (mut phi, mut rho, mut fk, mut gn) = (0.0, 0.0, 0.0, 0.0);
-        let (mut grad, mut nh, mut at) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+        let (mut phi, mut rho, mut fk) = (0.0, 0.0, 0.0);
+        let (mut grad, mut at) = (Vector3::zeros(), Vector3::zeros());
         for &(f, i, s) in &links {
             if f != node {
                 node = f;
                 phi = self.phi[f].f64();
                 rho = p.density(phi);
                 grad = self.grad_phi(f);
-                gn = grad.norm();
-                nh = if gn > 1e-9 { grad / gn } else { Vector3::zeros() };
+                let gn = grad.norm();
                 fk = beta * phi * phi * (1.0 - phi) * (1.0 - phi) + 0.5 * kappa * gn * gn;
                 let c = self.dims.coords(f);
                 at = Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64);
             }
             let e = lattice_vector(G::E[i]);
-            // The link's midpoint, relative to the centre (periodic images).
+            // The link's midpoint, relative to the centre (periodic images): the momentum
+            // exchange's lever.
             let x = at + 0.5 * e;
             let r = Vector3::from(min_image(self.dims, x.into(), centre.into()));
             let uw = Vector3::from(sp.surface_velocity(r.into()));
@@ -75,13 +78,11 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             let gin = (self.g[self.slot(G::Q, i, f)] + T::of(self.wall_g(f, G::OPP[i], s))).f64();
             let gout = gin + 2.0 * G::W[i] * e.dot(&uw) / G::CS2;
             let da = e * (-2.0 * G::W[i] / G::CS2);
-            let parts = [
-                rho * ((gout + gin) * e - (gout - gin) * uw),
-                gamma * gn * (da - nh * nh.dot(&da)),
-                fk * da - kappa * grad * grad.dot(&da),
-            ];
-            for (k, v) in parts.iter().enumerate() {
-                let t = r.cross(v);
+            let exchange = rho * ((gout + gin) * e - (gout - gin) * uw);
+            let korteweg = fk * da - kappa * grad * grad.dot(&da);
+            // Words 0-2 / 9-11 and 6-8 / 15-17; the line's 3-5 / 12-14 come from the mesh.
+            for (k, v) in [(0, exchange), (2, korteweg)] {
+                let t = r.cross(&v);
                 for a in 0..3 {
                     w[3 * k + a] += v[a];
                     w[9 + 3 * k + a] += t[a];
@@ -89,12 +90,77 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             }
             let ns = r / r.norm().max(1e-9);
             let area = da.dot(&ns);
-            let tangential = grad - ns * grad.dot(&ns);
             w[18] += phi * area;
             w[19] += area;
-            w[20] += tangential.norm() * area;
+            for a in 0..3 {
+                w[24 + a] += phi * da[a];
+            }
+            // The link's pressure, from the populations it exchanges (at rest g = w_i p*).
+            let pressure = rho * G::CS2 * (gin + gout) / (2.0 * G::W[i]);
+            if phi > 1.0 - PURE_PHASE {
+                w[27] += pressure;
+                w[28] += 1.0;
+            } else if phi < PURE_PHASE {
+                w[29] += pressure;
+                w[30] += 1.0;
+            }
         }
+        self.contact_line(sp, &mut w);
         w
+    }
+
+    /// Walk the grain's geodesic mesh (particles::contact_line): the sharp line's force,
+    /// torque and length (words 3-5, 12-14, 20) and the wet cap's area vector (21-23).
+    fn contact_line(&self, sp: &Sphere, w: &mut [f64; LOAD_WORDS]) {
+        let theta = self.p.contact_angle(sp.material as usize);
+        let gamma = self.p.sigma;
+        let n = divisions(sp.radius);
+        // Vertex values of one face, indexed i (n + 1) + j.
+        let mut values = vec![0.0; (n + 1) * (n + 1)];
+        let mut points = vec![[0.0; 3]; (n + 1) * (n + 1)];
+        for face in 0..FACES.len() {
+            for i in 0..=n {
+                for j in 0..=n - i {
+                    let u = vertex(face, i, j, n);
+                    let x = u.map(|c| c * sp.radius);
+                    points[i * (n + 1) + j] = x;
+                    values[i * (n + 1) + j] = self.phi_on_sphere(sp, x) - 0.5;
+                }
+            }
+            for tri in face_triangles(n) {
+                let k = tri.map(|(i, j)| i * (n + 1) + j);
+                let c = cut(k.map(|k| points[k]), k.map(|k| values[k]), sp.radius, theta);
+                for a in 0..3 {
+                    w[3 + a] += gamma * c.line[a];
+                    w[12 + a] += gamma * c.torque[a];
+                    w[21 + a] += c.wet_area[a];
+                }
+                w[20] += c.length;
+            }
+        }
+    }
+
+    /// phi at the point `x` (relative to the grain's centre) of its surface: trilinear over
+    /// the corners of its cell that are fluid or boundary solids (whose ghost phi continues
+    /// the profile; deeper solids keep stale values), weights renormalised.
+    fn phi_on_sphere(&self, sp: &Sphere, x: [f64; 3]) -> f64 {
+        // The mesh hangs from the centre on a 2^-32 lu grid: the same grain reached through
+        // different unit round trips (a DEM frame's origin, metres and back) differs by an
+        // ulp, and its loads must not.
+        let anchor = |v: f64| (v * 4_294_967_296.0).round() / 4_294_967_296.0;
+        let at: [f64; 3] = std::array::from_fn(|a| anchor(sp.centre[a]) + x[a]);
+        let (mut acc, mut wsum) = (0.0, 0.0);
+        for (k, wt, _) in self.dims.cell_corners(at) {
+            if self.is_fluid(k) || self.map.is_boundary(k) {
+                acc += wt * self.phi[k].f64();
+                wsum += wt;
+            }
+        }
+        if wsum > 0.0 {
+            acc / wsum
+        } else {
+            0.0
+        }
     }
 }
 

@@ -31,7 +31,7 @@ pub enum Ghost {
 /// the weighted fluid neighbours of the hydrodynamic stencil instead.
 pub fn plan(s: usize, dims: Dims, flags: &[Flag], p: &LatticeParams, faces: &Lattice, lg: &Lattice, grain: Option<&Sphere>) -> Ghost {
     let mat = (flags[s] - 1) as usize;
-    let theta = p.contact_angles.get(mat).copied().unwrap_or(std::f64::consts::FRAC_PI_2);
+    let theta = p.contact_angle(mat);
     let a = 4.0 / p.width * theta.cos();
     if let Some(sphere) = grain {
         let (probe, dist) = wetting_probe(dims, s, sphere);
@@ -89,26 +89,15 @@ pub fn eval<T: Real>(g: &Ghost, phi: &[T]) -> f64 {
 /// solid corners) and the weight centroid of the fluid ones (node coordinates, unwrapped
 /// next to x); None if the fluid corners carry less than 1 % of the weight.
 fn fluid_corners(dims: Dims, flags: &[Flag], x: [f64; 3]) -> Option<([u32; 8], [f64; 8], [f64; 3])> {
-    let base = [x[0].floor(), x[1].floor(), x[2].floor()];
-    let t = [x[0] - base[0], x[1] - base[1], x[2] - base[2]];
-    let len = [dims.nx as i64, dims.ny as i64, dims.nz as i64];
     let (mut k, mut wk) = ([0u32; 8], [0f64; 8]);
     let (mut wsum, mut cen) = (0.0, [0.0; 3]);
-    for corner in 0..8 {
-        let o = [corner & 1, (corner >> 1) & 1, (corner >> 2) & 1];
-        let mut w = 1.0;
-        let mut idx = [0usize; 3];
-        for a in 0..3 {
-            w *= if o[a] == 1 { t[a] } else { 1.0 - t[a] };
-            idx[a] = (base[a] as i64 + o[a] as i64).rem_euclid(len[a]) as usize;
-        }
-        let n = dims.index(idx[0], idx[1], idx[2]);
+    for (corner, (n, w, at)) in dims.cell_corners(x).into_iter().enumerate() {
         k[corner] = n as u32;
         if flags[n] == FLUID {
             wk[corner] = w;
             wsum += w;
             for a in 0..3 {
-                cen[a] += w * (base[a] + o[a] as f64);
+                cen[a] += w * at[a];
             }
         }
     }

@@ -36,7 +36,8 @@ pub fn boundary_slots(map: &SolidMap) -> (Vec<Slots>, Vec<[u32; 2]>) {
 pub const REMAP_BATCH: usize = MAX_REDUCE_GROUPS * PARTIAL_WORDS / 2;
 
 /// One grain on the device (prelude `Grain`): centre and radius, velocity, angular
-/// velocity, boundary segment (first slot, slot count; unused slots are EMPTY_SLOT).
+/// velocity, boundary segment (first slot, slot count; unused slots are EMPTY_SLOT), the
+/// divisions of its geodesic mesh and its material.
 pub fn grain_words(g: &Sphere, slots: Slots) -> [u32; 16] {
     let f = |v: f64| (v as f32).to_bits();
     [
@@ -54,7 +55,7 @@ pub fn grain_words(g: &Sphere, slots: Slots) -> [u32; 16] {
         0,
         slots.start as u32,
         slots.cap as u32,
-        0,
-        0,
+        crate::particles::contact_line::divisions(g.radius) as u32,
+        g.material,
     ]
 }

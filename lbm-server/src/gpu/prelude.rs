@@ -8,6 +8,7 @@
 use super::layout::MemoryPlan;
 use crate::grid::Dims;
 use crate::lattice::Lattice;
+use crate::particles::contact_line;
 use crate::physics::params::{Collision, LatticeParams};
 use std::fmt::Write;
 
@@ -126,6 +127,12 @@ pub fn prelude(dims: Dims, p: &LatticeParams, plan: &MemoryPlan) -> String {
     let _ = writeln!(s, "const BLEND: u32 = {}u;\nconst TRT: bool = {};", p.blend_code(), p.collision == Collision::Trt);
     let _ = writeln!(s, "const OMEGA_PHI: f32 = {};\nconst WIDTH: f32 = {};", f(1.0 / p.tau_phi()), f(p.width));
     let _ = writeln!(s, "const BETA: f32 = {};\nconst KAPPA: f32 = {};", f(p.beta()), f(p.kappa()));
+    let _ = writeln!(s, "const PURE_PHASE: f32 = {};", f(crate::particles::loads::PURE_PHASE));
+    // The grains' geodesic meshes (particles::contact_line).
+    let ico: Vec<String> = contact_line::ICO.iter().map(|&v| vec3f(v)).collect();
+    let _ = writeln!(s, "var<private> ICO: array<vec3<f32>, 12> = array<vec3<f32>, 12>({});", ico.join(", "));
+    let faces: Vec<String> = contact_line::FACES.iter().map(|t| format!("vec3<u32>({}u, {}u, {}u)", t[0], t[1], t[2])).collect();
+    let _ = writeln!(s, "var<private> FACES: array<vec3<u32>, 20> = array<vec3<u32>, 20>({});", faces.join(", "));
     let _ = writeln!(s, "const ACCEL: vec3<f32> = {};\nconst FDEN: vec3<f32> = {};", vec3f(p.accel), vec3f(p.force_density));
     // Wetting coefficient a = (4/W) cos(theta) per material (at least one entry).
     let mut wet: Vec<f64> = p.contact_angles.iter().map(|t| 4.0 / p.width * t.cos()).collect();

@@ -6,6 +6,7 @@
 
 use crate::grid::{Dims, Setup, FLUID};
 
+pub mod contact_line;
 pub mod loads;
 pub mod solid_map;
 pub mod sphere;

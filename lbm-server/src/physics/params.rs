@@ -59,6 +59,12 @@ pub struct LatticeParams {
 }
 
 impl LatticeParams {
+    /// Contact angle (radians) of solid material `mat`; 90 deg (neutral) for a material
+    /// without one.
+    pub fn contact_angle(&self, mat: usize) -> f64 {
+        self.contact_angles.get(mat).copied().unwrap_or(std::f64::consts::FRAC_PI_2)
+    }
+
     /// The starting point that tests, benchmarks and examples vary from: D3Q19
     /// hydrodynamics and a D3Q7 phase field, BGK, tau 0.8 in both phases, density ratio
     /// 1000, W = 4, M = 0.05, gamma = 0.01, no body forces and no wetting solids. Scenes
