@@ -145,10 +145,14 @@ fn c_example_with_free_grains_is_pulled_together_by_equal_and_opposite_forces() 
     let rows = ex.rows();
     let gap0 = rows[0]["gap_m"];
     // Measured: contact within 40 iterations, then the undamped contact spring rattles the
-    // pair at gaps of 1-3 um while the bridge holds it.
+    // pair at gaps of 0-6.5 um (2 um on average) while the bridge holds it: a pair let go
+    // would drift back past its starting gap.
     let closest = rows.iter().map(|r| r["gap_m"]).fold(f64::INFINITY, f64::min);
     assert!(closest < 0.2 * gap0, "closest gap {closest:e} m from {gap0:e} m: not pulled together");
-    assert!(rows[5..].iter().all(|r| r["gap_m"] < 0.5 * gap0), "the bridge lets the pair go");
+    assert!(rows[5..].iter().all(|r| r["gap_m"] < 0.8 * gap0), "the bridge lets the pair go");
+    let late = &rows[rows.len() / 2..];
+    let mean = late.iter().map(|r| r["gap_m"]).sum::<f64>() / late.len() as f64;
+    assert!(mean < 0.3 * gap0, "mean gap {mean:e} m over the second half: the bridge does not hold the pair");
     for r in &rows {
         let (f0, f1) = (r["fx0"], r["fx1"]);
         assert!(f0 > 0.0 && f1 < 0.0, "{f0:e} {f1:e}");

@@ -96,9 +96,9 @@ fn bridge_breaks_past_the_rupture_distance() {
     );
     assert!(hold.force > 0.5 * hold.reference.expect("exact bridge at 0.8 S_c"), "the bridge at 0.8 S_c must hold");
     // Past rupture each sphere keeps a lens of about 0.04 R^3, thinner than the interface
-    // width: the sharp readout leaves it 0.058 (27 % of the holding force; the diffuse line
-    // term read -0.010), docs/validation.md 7.1 item 6.
-    assert!(broken.force.abs() < 0.3 * hold.force, "past rupture the force must vanish: {:.4}", broken.force);
+    // width and without pure water next to the grain: its interface terms are read diffuse
+    // (particles::loads), -0.010 (the sharp line with the diffuse pressure read 0.058).
+    assert!(broken.force.abs() < 0.1 * hold.force, "past rupture the force must vanish: {:.4}", broken.force);
 }
 
 #[test]

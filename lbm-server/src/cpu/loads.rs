@@ -39,7 +39,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let p = &self.p;
         let sp = &self.map.grains[h];
         let centre = Vector3::from(sp.centre);
-        let (beta, kappa) = (p.beta(), p.kappa());
+        let (beta, kappa, gamma) = (p.beta(), p.kappa(), p.sigma);
         // (fluid node, direction into the solid, the solid)
         let mut links: Vec<(usize, usize, usize)> = Vec::with_capacity(6 * self.map.segments[h].len());
         for &s in &self.map.segments[h] {
@@ -55,15 +55,16 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         links.sort_unstable();
         let mut w = [0.0; LOAD_WORDS];
         let mut node = usize::MAX;
-        let (mut phi, mut rho, mut fk) = (0.0, 0.0, 0.0);
-        let (mut grad, mut at) = (Vector3::zeros(), Vector3::zeros());
+        let (mut phi, mut rho, mut fk, mut gn) = (0.0, 0.0, 0.0, 0.0);
+        let (mut grad, mut nh, mut at) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
         for &(f, i, s) in &links {
             if f != node {
                 node = f;
                 phi = self.phi[f].f64();
                 rho = p.density(phi);
                 grad = self.grad_phi(f);
-                let gn = grad.norm();
+                gn = grad.norm();
+                nh = if gn > 1e-9 { grad / gn } else { Vector3::zeros() };
                 fk = beta * phi * phi * (1.0 - phi) * (1.0 - phi) + 0.5 * kappa * gn * gn;
                 let c = self.dims.coords(f);
                 at = Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64);
@@ -80,12 +81,14 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             let da = e * (-2.0 * G::W[i] / G::CS2);
             let exchange = rho * ((gout + gin) * e - (gout - gin) * uw);
             let korteweg = fk * da - kappa * grad * grad.dot(&da);
-            // Words 0-2 / 9-11 and 6-8 / 15-17; the line's 3-5 / 12-14 come from the mesh.
-            for (k, v) in [(0, exchange), (2, korteweg)] {
+            let line = gamma * gn * (da - nh * nh.dot(&da));
+            // Words 0-2 / 9-11, 6-8 / 15-17 and 31-33 / 34-36 (the diffuse line); the sharp
+            // line's 3-5 / 12-14 come from the mesh.
+            for (fw, tw, v) in [(0, 9, exchange), (6, 15, korteweg), (31, 34, line)] {
                 let t = r.cross(&v);
                 for a in 0..3 {
-                    w[3 * k + a] += v[a];
-                    w[9 + 3 * k + a] += t[a];
+                    w[fw + a] += v[a];
+                    w[tw + a] += t[a];
                 }
             }
             let ns = r / r.norm().max(1e-9);

@@ -22,13 +22,14 @@
 //!   R = 8-11 lu that read the bridge force up to 14 % low, and a drop at rest pushed its
 //!   grain with up to 12 % of its contact-line pull (docs/validation.md section 7.1). Read
 //!   sharp, both terms belong to the same surface, the one the exact Young-Laplace bridge
-//!   and the momentum balance of a drop at rest refer to;
+//!   and the momentum balance of a drop at rest refer to; a grain with no pure water or no
+//!   pure air at its wall (a lens thinner than the interface) reads both diffuse;
 //! - Korteweg cross-check: (f_K I - kappa grad phi grad phi) . dA with the free energy
 //!   density f_K = beta phi^2 (1 - phi)^2 + kappa |grad phi|^2 / 2, the capillary stress
 //!   whose divergence is the surface-tension force mu grad phi.
 
 /// Number of f32 words one grain's load takes in the GPU read-back.
-pub const LOAD_WORDS: usize = 32;
+pub const LOAD_WORDS: usize = 40;
 
 /// A link whose fluid node has phi within this of 0 or 1 samples the pure air or water
 /// next to the grain (the pressure jump of the sharp readout).
@@ -61,7 +62,7 @@ impl GrainLoad {
     /// torque, 15-17 Korteweg torque, 18 sum phi dA, 19 sum dA, 20 contact line length,
     /// 21-23 wet cap area vector (sharp, on the mesh), 24-26 sum phi dA as a vector
     /// (diffuse, on the links), 27 and 28 pressure sum and count of the water links, 29 and
-    /// 30 of the air links.
+    /// 30 of the air links, 31-33 and 34-36 the diffuse line force and torque (links).
     pub fn from_words(w: &[f64]) -> GrainLoad {
         let v = |k: usize| [w[k], w[k + 1], w[k + 2]];
         let add = |a: [f64; 3], b: [f64; 3]| [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
@@ -71,11 +72,23 @@ impl GrainLoad {
         // grad phi at rest, mu nearly uniform there), whose force is -dp sum phi dA. (A fit
         // of the pressure against phi over all links, for lenses too thin to have pure
         // water, read a drop at rest worse: -0.087 for -0.055, docs/validation.md 7.1.)
-        let jump = if w[28] > 0.0 && w[30] > 0.0 { w[27] / w[28] - w[29] / w[30] } else { 0.0 };
-        let sharpen: [f64; 3] = std::array::from_fn(|a| -jump * (w[21 + a] - w[24 + a]));
+        //
+        // A grain whose water or air is all interface (a lens thinner than the interface
+        // width, left on a grain past a bridge's rupture, or a grain wholly inside the band)
+        // has no pure phase to read the jump from: both interface terms are then read
+        // diffuse, the line on the links and the pressure as it falls through the profile,
+        // so that they still belong to one surface. (The sharp line with the diffuse
+        // pressure left a broken bridge's lens pulling with 27 % of the holding force.)
+        let sharp = w[28] > 0.0 && w[30] > 0.0;
+        let (line, line_torque, sharpen) = if sharp {
+            let jump = w[27] / w[28] - w[29] / w[30];
+            (v(3), v(12), std::array::from_fn(|a| -jump * (w[21 + a] - w[24 + a])))
+        } else {
+            (v(31), v(34), [0.0; 3])
+        };
         GrainLoad {
-            force: add(add(v(0), v(3)), sharpen),
-            torque: add(v(9), v(12)),
+            force: add(add(v(0), line), sharpen),
+            torque: add(v(9), line_torque),
             force_fluid: v(0),
             torque_fluid: v(9),
             force_korteweg: add(v(0), v(6)),

@@ -5,8 +5,8 @@
 // grain's geodesic mesh row by row for the sharp contact line and wet cap
 // (particles/contact_line.rs). Run after `phase`/`wetting` (ghost phi).
 
-const NW: u32 = 31u;
-var<workgroup> s_acc: array<array<f32, 31>, WG>;
+const NW: u32 = 37u;
+var<workgroup> s_acc: array<array<f32, 37>, WG>;
 
 // particles::contact_line::vertex.
 fn mesh_point(face: u32, i: u32, j: u32, n: u32) -> vec3<f32> {
@@ -120,7 +120,7 @@ fn loads(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wi
          @builtin(num_workgroups) nwg: vec3<u32>) {
     let gi = wid.x + wid.y * nwg.x;
     let t = lid.x;
-    var acc: array<f32, 31>;
+    var acc: array<f32, 37>;
     for (var k = 0u; k < NW; k++) {
         acc[k] = 0.0;
     }
@@ -160,13 +160,16 @@ fn loads(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wi
                 let fk = BETA * ph * ph * (1.0 - ph) * (1.0 - ph) + 0.5 * KAPPA * gn * gn;
                 let f_mem = rho * ((gout + gin) * e - (gout - gin) * uw);
                 let f_kort = fk * da - KAPPA * grad * dot(grad, da);
+                let nh = select(vec3<f32>(0.0), grad / gn, gn > 1e-9);
+                let f_line = SIGMA * gn * (da - nh * dot(nh, da));
                 let t_mem = cross(r, f_mem);
                 let t_kort = cross(r, f_kort);
+                let t_line = cross(r, f_line);
                 let ns = r / max(length(r), 1e-9);
                 let area = dot(da, ns);
-                let v = array<vec3<f32>, 4>(f_mem, f_kort, t_mem, t_kort);
-                let at = array<u32, 4>(0u, 6u, 9u, 15u);
-                for (var q = 0u; q < 4u; q++) {
+                let v = array<vec3<f32>, 6>(f_mem, f_kort, t_mem, t_kort, f_line, t_line);
+                let at = array<u32, 6>(0u, 6u, 9u, 15u, 31u, 34u);
+                for (var q = 0u; q < 6u; q++) {
                     acc[at[q]] += v[q].x;
                     acc[at[q] + 1u] += v[q].y;
                     acc[at[q] + 2u] += v[q].z;
