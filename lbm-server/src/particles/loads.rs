@@ -57,6 +57,22 @@ pub struct GrainLoad {
 }
 
 impl GrainLoad {
+    /// The mean of two loads, part by part.
+    pub fn mean_with(&self, o: &GrainLoad) -> GrainLoad {
+        let m = |a: [f64; 3], b: [f64; 3]| std::array::from_fn(|k| 0.5 * (a[k] + b[k]));
+        GrainLoad {
+            force: m(self.force, o.force),
+            torque: m(self.torque, o.torque),
+            force_fluid: m(self.force_fluid, o.force_fluid),
+            torque_fluid: m(self.torque_fluid, o.torque_fluid),
+            force_korteweg: m(self.force_korteweg, o.force_korteweg),
+            torque_korteweg: m(self.torque_korteweg, o.torque_korteweg),
+            wetted_fraction: 0.5 * (self.wetted_fraction + o.wetted_fraction),
+            contact_line_length: 0.5 * (self.contact_line_length + o.contact_line_length),
+            area: 0.5 * (self.area + o.area),
+        }
+    }
+
     /// Unpack one grain's words (layout of `forces.wgsl` and `cpu::CpuSolver::grain_loads`):
     /// 0-2 fluid force, 3-5 line force, 6-8 Korteweg force, 9-11 fluid torque, 12-14 line
     /// torque, 15-17 Korteweg torque, 18 sum phi dA, 19 sum dA, 20 contact line length,

@@ -65,6 +65,10 @@ pub struct Session {
     pub shifted_now: f64,
     /// The last water analysis, and the fields it was made from (for the interface motion).
     pub analysis: Option<Analysis>,
+    /// The loads one step before the end of the last interval, and that step: the reply
+    /// sends the mean of them and the loads at the end (`table`); None after an interval
+    /// of no step, whose reply sends the loads of the current state.
+    pub before_last: Option<(u64, Vec<crate::particles::GrainLoad>)>,
 }
 
 impl Session {
@@ -94,6 +98,7 @@ impl Session {
             shift: Default::default(),
             shifted_now: 0.0,
             analysis: None,
+            before_last: None,
             scene,
             solver,
             key,
@@ -350,6 +355,10 @@ impl Session {
         let mut done = 0;
         let mut chunk = 8u64;
         self.shifted_now = 0.0;
+        self.before_last = None;
+        if n == 1 {
+            self.note_before_last().map_err(|e| failed("integrating the grain loads", from, e))?;
+        }
         while done < n {
             let at_step = from + done;
             // A pending interface shift goes in one sub-shift at a time (process::shift).
@@ -359,6 +368,9 @@ impl Session {
             let mut k = chunk.min(n - done);
             if let Some(next) = self.shift.steps_to_next(at_step) {
                 k = k.min(next);
+            }
+            if done + 1 < n {
+                k = k.min(n - 1 - done);
             }
             let t = Instant::now();
             if moving {
@@ -377,12 +389,23 @@ impl Session {
                 self.solver.advance(k).map_err(|e| failed("advancing", from + done, e))?;
             }
             done += k;
+            if done + 1 == n {
+                self.note_before_last().map_err(|e| failed("integrating the grain loads", from + done, e))?;
+            }
             chunk = next_chunk(t.elapsed().as_secs_f64(), chunk).max(1);
             if done < n {
                 alive()?;
             }
         }
         Ok(n)
+    }
+
+    /// Keep the loads of the current step for the mean that `table` sends.
+    fn note_before_last(&mut self) -> anyhow::Result<()> {
+        if !self.ids.is_empty() {
+            self.before_last = Some((self.solver.step_count(), self.solver.grain_loads()?));
+        }
+        Ok(())
     }
 
     /// Queue an interface shift from a request's command (checked by `check_header`).
@@ -419,7 +442,19 @@ impl Session {
         if self.ids.is_empty() {
             return Ok(GrainTable::default());
         }
-        let loads = self.solver.grain_loads()?;
+        let mut loads = self.solver.grain_loads()?;
+        // The mean of the last two steps' loads: the lattice's loads carry a period-2
+        // (odd-even) ripple, which an interval of an odd number of steps samples with
+        // alternating sign; held over the interval, it drove a pair of real-density
+        // grains in contact into a growing oscillation (docs/model.md, "Coupling
+        // stability").
+        if let Some((step, before)) = &self.before_last {
+            if step + 1 == self.solver.step_count() && before.len() == loads.len() {
+                for (l, b) in loads.iter_mut().zip(before) {
+                    *l = l.mean_with(b);
+                }
+            }
+        }
         Ok(GrainTable::from_loads(&loads, self.solver.grains(), &self.scene.units, self.scene.geometry.origin_m())?)
     }
 

@@ -202,7 +202,8 @@ impl Drop for Timer {
     }
 }
 
-/// The loads after `steps` steps of a scene run standalone: `fluid_toml` (no grains, no
+/// The loads after `steps` steps of a scene run standalone, as a served interval sends them
+/// (the mean of the last two steps): `fluid_toml` (no grains, no
 /// output) with equal grains of `radius` (m) at `centres` (m) as [[grains]]. What a coupled
 /// run of the same scene must reproduce (tests/serve.rs, tests/yade_e2e.rs).
 pub fn standalone_loads(fluid_toml: &str, centres: &[[f64; 3]], radius: f64, steps: u64) -> lbm_server::output::grains::GrainTable {
@@ -213,7 +214,10 @@ pub fn standalone_loads(fluid_toml: &str, centres: &[[f64; 3]], radius: f64, ste
     text += "[output]\nsteps = 1\n";
     let scene = lbm_server::scene::Scene::from_toml_str(&text).expect("scene");
     let mut solver = make_solver(&scene.setup(), Backend::from_env()).expect("solver");
-    solver.advance(steps).expect("advance");
-    let loads = solver.grain_loads().expect("loads");
+    // What a served interval sends: the mean of its last two steps' loads (server::session).
+    solver.advance(steps - 1).expect("advance");
+    let before = solver.grain_loads().expect("loads");
+    solver.advance(1).expect("advance");
+    let loads: Vec<_> = solver.grain_loads().expect("loads").iter().zip(&before).map(|(l, b)| l.mean_with(b)).collect();
     lbm_server::output::grains::GrainTable::from_loads(&loads, solver.grains(), &scene.units, scene.geometry.origin_m()).expect("table")
 }

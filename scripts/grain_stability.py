@@ -1,0 +1,143 @@
+"""Is the coupled grain motion stable? The default sample of scripts/hysteresis.py, coupled
+for a fixed number of LBM steps from its start (the pores full of water retreating into the
+throats), per point of a map over grain density, rotational inertia, exchange interval and
+water viscosity.
+
+    yade -n -x scripts/grain_stability.py [--density-scale 1,10] [--inertia-scale 1,100]
+        [--exchange-steps 2,10] [--water-viscosity 1.33333e-5] [--seed 1,2,3] [--steps 2000]
+        [--json FILE]
+
+Every exchange it records the fastest grain's speed and spin (its surface speed, omega R)
+and the fluid load; a point is unstable when the run fails (a guard of the server, an
+implausible load) or a grain's speed or surface speed passes --runaway m/s (the default sample's
+capillary motion stays below 1e-2 m/s). The report names what went first: translation or
+rotation, which grain, at which exchange, and its closest gap.
+"""
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+
+def parse(argv):
+    p = argparse.ArgumentParser(prog="yade -n -x scripts/grain_stability.py", description=__doc__.splitlines()[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    floats = lambda s: [float(x) for x in s.split(",") if x.strip()]  # noqa: E731
+    ints = lambda s: [int(x) for x in s.split(",") if x.strip()]  # noqa: E731
+    p.add_argument("--density-scale", type=floats, default=[1.0], help="factors on the grain density 2600 kg/m^3")
+    p.add_argument("--inertia-scale", type=floats, default=[1.0], help="extra factors on the rotational inertia")
+    p.add_argument("--exchange-steps", type=ints, default=[2], help="LBM steps per exchange")
+    p.add_argument("--water-viscosity", type=floats, default=[1.33333e-5], help="m^2/s")
+    p.add_argument("--steps", type=int, default=2000, help="LBM steps per point")
+    p.add_argument("--runaway", type=float, default=1.0, help="grain or surface speed that counts as a blow-up (m/s)")
+    p.add_argument("--seed", type=ints, default=[1], help="seeds of the grain cloud (each a different packing)")
+    p.add_argument("--grains", type=int, default=30)
+    p.add_argument("--json", default=None, help="write the points here")
+    p.add_argument("--trace", default=None,
+                   help="write every exchange of every point here (CSV: the fastest and fastest-spinning grains)")
+    p.add_argument("--out", default="out/grain_stability", help="server output folder")
+    return p.parse_args(argv)
+
+
+def closest_gap(O, i, spheres):
+    b = O.bodies[i]
+    best = math.inf
+    for j in spheres:
+        if j != i:
+            o = O.bodies[j]
+            best = min(best, (b.state.pos - o.state.pos).norm() - b.shape.radius - o.shape.radius)
+    return best
+
+
+def point(O, hy, hr, ds, js, ex, nu, seed, a, trace):
+    """One point of the map: a fresh sample, coupled for a.steps LBM steps."""
+    from lbmdem.yade import couple
+    opts = hy.options(["--density-scale", str(ds), "--inertia-scale", str(js), "--exchange-steps", str(ex),
+                       "--water-viscosity", str(nu), "--grains", str(a.grains), "--seed", str(seed), "--out", a.out])
+    s = hr.prepare(O, opts, lambda m: None)
+    lo, hi, _ = s.box()
+    margin = opts.margin_lu * opts.dx
+    origin = [lo[k] - margin for k in range(3)]
+    size = [math.ceil((hi[k] - lo[k] + 2 * margin) / opts.dx - 1e-9) * opts.dx for k in range(3)]
+    inset = opts.inset_lu * opts.dx
+    scene = hr.scene_toml(opts, size, [lo[k] - origin[k] + inset for k in range(3)],
+                          [hi[k] - origin[k] - inset for k in range(3)])
+    for i in s.spheres:
+        O.bodies[i].state.inertia = O.bodies[i].state.inertia * js
+    c = couple(scene, bodies=s.spheres, lbm_steps=ex, out_dir=a.out, origin=origin, diagnostics_every=25)
+    row = {"seed": seed, "density_scale": ds, "inertia_scale": js, "exchange_steps": ex, "water_viscosity": nu,
+           "dem_dt_s": O.dt, "dem_steps_per_exchange": c.substeps, "stable": True, "what": None, "max_speed": 0.0,
+           "max_surface_speed": 0.0}
+    t0 = time.time()
+    try:
+        for k in range(a.steps // ex):
+            O.run(c.substeps, True)
+            v = [(O.bodies[i].state.vel.norm(), i) for i in s.spheres]
+            w = [(O.bodies[i].state.angVel.norm() * O.bodies[i].shape.radius, i) for i in s.spheres]
+            (vm, iv), (wm, iw) = max(v), max(w)
+            if trace:
+                b = O.bodies[iv]
+                trace.writerow([seed, ds, js, ex, nu, k, (k + 1) * ex, iv, vm, *b.state.vel, *c.force(iv), iw, wm,
+                                *O.bodies[iw].state.angVel, *c.torque(iw), closest_gap(O, iv, s.spheres)])
+            row["max_speed"] = max(row["max_speed"], vm)
+            row["max_surface_speed"] = max(row["max_surface_speed"], wm)
+            if not (vm < a.runaway and wm < a.runaway):
+                rot = not (wm < vm)
+                i = iw if rot else iv
+                row.update(stable=False, what=("rotation" if rot else "translation"), grain=i, exchange=k,
+                           lbm_step=(k + 1) * ex, speed=vm, surface_speed=wm, gap_m=closest_gap(O, i, s.spheres),
+                           force_n=list(c.force(i)), torque_nm=list(c.torque(i)))
+                break
+    except Exception as e:  # a guard of the server or of the coupling
+        row.update(stable=False, what=f"error: {e}"[:400])
+    row["wall_s"] = time.time() - t0
+    c.close()
+    return row
+
+
+def main(argv):
+    a = parse(argv)
+    sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
+    import hysteresis as hy
+    import hysteresis_run as hr
+    from yade import O
+    rows = []
+    trace = trace_file = None
+    if a.trace:
+        import csv
+        trace_file = open(a.trace, "w", newline="")  # noqa: SIM115 (open for the whole run)
+        trace = csv.writer(trace_file)
+        trace.writerow(["seed", "density_scale", "inertia_scale", "exchange_steps", "water_viscosity", "exchange",
+                        "lbm_step", "fastest", "speed", "vx", "vy", "vz", "fx", "fy", "fz", "spinning", "surface_speed",
+                        "wx", "wy", "wz", "tx", "ty", "tz", "gap_m"])
+    for ds in a.density_scale:
+        for js in a.inertia_scale:
+            for ex in a.exchange_steps:
+                for nu in a.water_viscosity:
+                    for seed in a.seed:
+                        r = point(O, hy, hr, ds, js, ex, nu, seed, a, trace)
+                        rows.append(r)
+                        print(json.dumps(r), flush=True)
+    if trace_file:
+        trace_file.close()
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(rows, f, indent=1)
+
+
+if __name__ == "__main__":
+    try:
+        main(sys.argv[1:])
+    except SystemExit as e:
+        sys.stdout.flush()
+        os._exit(e.code if isinstance(e.code, int) else 1)
+    except BaseException:
+        import traceback
+        traceback.print_exc()
+        sys.stdout.flush()
+        os._exit(1)
+    sys.stdout.flush()
+    os._exit(0)
