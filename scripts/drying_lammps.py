@@ -11,8 +11,8 @@ it runs K drying steps (default 3): an interface shift of --dxi lattice units in
 writes DIR/drying.csv (default out/drying_lammps): saturation, suction (eq. 10), clusters,
 bubbles, water volume and the largest capillary force on a grain at each step.
 
-The grains' density is scaled x10 as in scripts/hysteresis.py (--density-scale; the
-explicit coupling is not stable at the real density yet, docs/hysteresis.md). Runs with
+The grains have the paper's density, 2,600 kg/m^3 (--density-scale, off by default as in
+scripts/hysteresis.py: docs/model.md, "Coupling stability"). Runs with
 Debian's python3 (python3-lammps); about 10 s for the default on 2 cores without a GPU.
 """
 
@@ -31,7 +31,8 @@ p.add_argument("--grains", type=int, default=27, help="a cube number fills the l
 p.add_argument("--steps", type=int, default=3, help="drying steps")
 p.add_argument("--dxi", type=float, default=1.0, help="interface shift per drying step (lattice units)")
 p.add_argument("--relax", type=int, default=300, help="LBM steps of relaxation before each analysis")
-p.add_argument("--density-scale", type=float, default=10.0, help="factor on the grain density 2600 kg/m^3")
+p.add_argument("--density-scale", type=float, default=1.0,
+               help="factor on the grain density 2600 kg/m^3 (a study option: transients run slower)")
 p.add_argument("--seed", type=int, default=1)
 args = p.parse_args()
 if args.grains < 1 or args.steps < 0 or not 0 < args.dxi <= 10 or args.relax < 2:

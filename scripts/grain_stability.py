@@ -9,9 +9,10 @@ water viscosity.
 
 Every exchange it records the fastest grain's speed and spin (its surface speed, omega R)
 and the fluid load; a point is unstable when the run fails (a guard of the server, an
-implausible load) or a grain's speed or surface speed passes --runaway m/s (the default sample's
-capillary motion stays below 1e-2 m/s). The report names what went first: translation or
-rotation, which grain, at which exchange, and its closest gap.
+implausible load) or a grain's speed or surface speed passes --runaway m/s (capillary forces
+on grains of the paper's density drive them at up to ~0.25 m/s in this start). The report
+names what went first: translation or rotation, which grain, at which exchange, and its
+closest gap; --trace keeps every exchange.
 """
 
 import argparse
@@ -32,7 +33,9 @@ def parse(argv):
     p.add_argument("--exchange-steps", type=ints, default=[2], help="LBM steps per exchange")
     p.add_argument("--water-viscosity", type=floats, default=[1.33333e-5], help="m^2/s")
     p.add_argument("--steps", type=int, default=2000, help="LBM steps per point")
-    p.add_argument("--runaway", type=float, default=1.0, help="grain or surface speed that counts as a blow-up (m/s)")
+    p.add_argument("--runaway", type=float, default=0.5,
+                   help="grain or surface speed that counts as a blow-up (m/s; stable runs of the default sample stay "
+                        "below 0.25)")
     p.add_argument("--seed", type=ints, default=[1], help="seeds of the grain cloud (each a different packing)")
     p.add_argument("--grains", type=int, default=30)
     p.add_argument("--json", default=None, help="write the points here")

@@ -39,7 +39,7 @@ import time
 
 PAPER = {
     "grains": 3750, "dx": 5e-6, "relax_max": 20000, "start_relax_max": 40000, "dxi": 1.0, "dsr": None, "sr_min": 0.06, "sr_max": 0.99,
-    "margin_lu": 35, "max_points": 200,
+    "margin_lu": 35, "max_points": 200, "density_scale": 1.0, "inertia_scale": 1.0,
 }
 
 
@@ -52,18 +52,16 @@ def options(argv):
     g.add_argument("--d-min", type=float, default=80e-6, help="smallest diameter (m)")
     g.add_argument("--d-max", type=float, default=108e-6, help="largest diameter (m)")
     g.add_argument("--density", type=float, default=2600.0, help="grain density (kg/m^3)")
-    g.add_argument("--density-scale", type=float, default=10.0,
-                   help="DEM mass scaling (quasi-static: the forces and stresses of relaxed states do not depend on "
-                        "it). At 1, grains in narrow wet pores, where the fluid's added mass exceeds theirs, "
-                        "oscillate to blow-up under the explicit fluid-grain coupling (docs/hysteresis.md)")
+    g.add_argument("--density-scale", type=float, default=1.0,
+                   help="DEM mass scaling, off (1) by default: a study option. It slows every transient by its square "
+                        "root and leaves relaxed states (forces, stresses) as they are (docs/hysteresis.md)")
     g.add_argument("--young", type=float, default=110e6, help="contact stiffness E (Pa)")
     g.add_argument("--stiffness-ratio", type=float, default=0.3, help="tangential / normal stiffness")
     g.add_argument("--friction", type=float, default=30.0, help="inter-particle friction angle (deg)")
     g.add_argument("--confinement", type=float, default=2000.0, help="isotropic confining pressure (Pa)")
-    g.add_argument("--inertia-scale", type=float, default=100.0,
-                   help="extra scaling of the grains' rotational inertia in the coupled run (on top of --density-scale): "
-                        "a grain spinning in a wet gap of a lattice unit feels a fluid torque stiff enough to make the "
-                        "explicit coupling of rotation unstable at 10x (docs/hysteresis.md)")
+    g.add_argument("--inertia-scale", type=float, default=1.0,
+                   help="extra scaling of the grains' rotational inertia (on top of --density-scale), off (1) by "
+                        "default: a study option that slows the grains' rotation (docs/hysteresis.md)")
     g.add_argument("--damping", type=float, default=0.2, help="NewtonIntegrator damping")
     g.add_argument("--seed", type=int, default=1, help="seed of the grain cloud")
     g = p.add_argument_group("fluid")
@@ -96,10 +94,12 @@ def options(argv):
     g.add_argument("--max-points", type=int, default=30, help="most path steps in all")
     g = p.add_argument_group("relaxation after each shift")
     g.add_argument("--exchange-steps", type=int, default=2,
-                   help="LBM steps per DEM-LBM exchange (the loads are held in between: "
-                        "10 let grains in narrow wet gaps oscillate to blow-up)")
+                   help="LBM steps per DEM-LBM exchange (the loads are held in between; 1-100 measured stable "
+                        "at the real grain density: docs/model.md, 'Coupling stability')")
     g.add_argument("--relax-every", type=int, default=250, help="LBM steps between two convergence checks")
-    g.add_argument("--relax-max", type=int, default=2500, help="most LBM steps of one relaxation")
+    g.add_argument("--relax-max", type=int, default=5000,
+                   help="most LBM steps of one relaxation (a Haines jump of the default sample at the real grain "
+                        "density relaxes in ~3,250: docs/hysteresis.md)")
     g.add_argument("--start-relax-max", type=int, default=4000,
                    help="most LBM steps of the first relaxation, from the water box (the default sample's water "
                         "retreats into the surface throats by 3,250 steps and converges at ~6,000; 4,000 keeps the "
@@ -193,6 +193,10 @@ def main(argv):
     log(f"path Sr -> {a.sr_min} -> {a.sr_max}, up to {a.max_points} steps of at most {a.relax_max} LBM steps: "
         f"~{nodes * a.relax_max * a.max_points / 5e6 / 3600:.1f} h at 5 MLUPS (lavapipe), "
         f"~{nodes * a.relax_max * a.max_points / 3e9 / 60:.1f} min at 3 GLUPS (a data-centre GPU), at most")
+    if a.density_scale != 1 or a.inertia_scale != 1:
+        log(f"warning: --density-scale {a.density_scale:g} and --inertia-scale {a.inertia_scale:g} make the grains "
+            f"{a.density_scale:g}x heavier and their rotation {a.density_scale * a.inertia_scale:g}x more inert than the "
+            "paper's (Table 1): transients run slower, relaxed states keep their forces and stresses")
     import hysteresis_run as hr
     from yade import O
     t0 = time.time()

@@ -26,7 +26,7 @@ def rows_of(spec):
 
 def main():
     out, panels = sys.argv[1], [a.split("=", 1) for a in sys.argv[2:]]
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 3.6), squeeze=False, sharey=True)
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 3.6), squeeze=False, sharex=True, sharey=True)
     labels = sorted({(r.get("water_viscosity", 1.33333e-5), r.get("seed", 1), r.get("density_scale", 1.0),
                       r.get("inertia_scale", 1.0)) for _, spec in panels for r in rows_of(spec)})
     ypos = {k: i for i, k in enumerate(labels)}
@@ -37,6 +37,9 @@ def main():
             ax.scatter(r["exchange_steps"], ypos[k], marker="o" if ok else "x", s=60,
                        color="tab:green" if ok else "tab:red", zorder=3)
         ax.set_xscale("log")
+        ticks = [1, 2, 3, 5, 7, 10, 20, 50, 100]
+        ax.set_xticks(ticks)
+        ax.set_xticklabels([str(t) for t in ticks])
         ax.set_xlabel("LBM steps per exchange")
         ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3)

@@ -3,7 +3,7 @@
 //!
 //! - The default run (the README's main job): Sr falls at every drying step and rises at
 //!   every wetting step; every relaxation after the start converges; the suction rises as
-//!   Sr falls on each branch (level within 0.05 kPa while air enters); the drying branch
+//!   Sr falls on each branch (on drying, but for the drop of one Haines jump); the drying branch
 //!   holds a higher suction than the wetting branch at the same Sr >= 0.55, by 0.2 kPa on
 //!   average at least, and p_cap too, by 0.05 kPa (the hysteresis of the paper's Figs. 3
 //!   and 4; the sample's start at Sr 0.95 gives drying its air-entry stage,
@@ -20,6 +20,8 @@
 //!   updated every iteration), so every run goes on from the scene it has just saved and
 //!   loaded back, as a resumed run does.
 //! - Bad options are refused before any work, naming the option.
+//! - Grains at the paper's density and inertia stay stable at odd and even exchange
+//!   intervals (scripts/grain_stability.py; docs/model.md, "Coupling stability").
 
 mod common;
 
@@ -101,9 +103,9 @@ fn default_run_shows_drying_suction_above_wetting() {
     }
     // Hysteresis (paper Fig. 3): at every wetting state of the upper funicular and capillary
     // range (Sr >= 0.55) the drying branch (start included, linear interpolation at the
-    // same Sr) holds a higher suction. Measured: +0.30 kPa at Sr 0.62 and +0.68 kPa at
-    // 0.81, from the drying branch's air-entry plateau (0.38-0.45 kPa from Sr 0.95 to
-    // 0.61) against the wetting water that overfills the surface pores (docs/hysteresis.md).
+    // same Sr) holds a higher suction. Measured: +0.29 kPa at Sr 0.63 and +0.82 kPa at
+    // 0.83, from the drying branch's air-entry plateau (0.33-0.51 kPa from Sr 0.95 to
+    // 0.62) against the wetting water that overfills the surface pores (docs/hysteresis.md).
     // Bound: 0.2 kPa on average, twice the largest gap of the first default (start at
     // Sr 0.81, one retention curve: |gap| <= 0.10 kPa, 0.05 on average); and nowhere
     // reversed by more than that noise (the branches meet where the loop closes, below
@@ -124,14 +126,18 @@ fn default_run_shows_drying_suction_above_wetting() {
     let mean = upper.iter().sum::<f64>() / upper.len() as f64;
     println!("mean suction gap drying - wetting at Sr >= 0.55: {mean:+.3} kPa over {} states", upper.len());
     assert!(mean >= 0.2, "drying suction only {mean:+.3} kPa above wetting at Sr >= 0.55");
-    // Each branch is a retention curve: the suction rises as the sample dries, except that
-    // it may hold level (within 0.05 kPa) while air enters on drying.
-    for (name, b) in [("drying", &pd), ("wetting", &pw)] {
+    // Each branch is a retention curve: the suction rises as the sample dries, within
+    // 0.05 kPa on wetting. Drying is volume-controlled, so air entering a pore in a Haines
+    // jump may leave the suction lower after it than before, by the size of one jump
+    // (0.25 and 0.33 kPa in the full loop of docs/hysteresis.md, 0.19 kPa at Sr 0.62 in the
+    // default run): bound 0.35 kPa; and the driest drying state holds the highest suction.
+    for (name, b, jump) in [("drying", &pd, 0.35), ("wetting", &pw, 0.05)] {
         let mut p = b.clone();
         p.sort_by(|a, b| a.0.total_cmp(&b.0));
         for w in p.windows(2) {
-            assert!(w[1].1 < w[0].1 + 0.05, "{name}: suction {} kPa at Sr {} but {} kPa at Sr {}", w[0].1, w[0].0, w[1].1, w[1].0);
+            assert!(w[1].1 < w[0].1 + jump, "{name}: suction {} kPa at Sr {} but {} kPa at Sr {}", w[0].1, w[0].0, w[1].1, w[1].0);
         }
+        assert!(p.iter().all(|q| q.1 <= p[0].1), "{name}: the suction at the lowest Sr {:?} is not the highest: {p:?}", p[0]);
     }
     // The relaxations after the start converged (suction, interfaces, flow, grains), within
     // --relax-max. The start is cut at --start-relax-max, after its water has left the
@@ -141,7 +147,7 @@ fn default_run_shows_drying_suction_above_wetting() {
     }
     // p_cap follows the suction (paper Fig. 4: drying above wetting): at the same wetting
     // states, eq. 11 on the drying branch is higher by 0.05 kPa on average at least
-    // (measured +0.06 and +0.13 kPa; the first default's branches agreed within 0.035).
+    // (measured +0.09 and +0.24 kPa; the first default's branches agreed within 0.035).
     let mut pc = dry.iter().map(|r| (num(r, "saturation"), num(r, "p_cap_kpa"))).collect::<Vec<_>>();
     pc.insert(0, (start, num(&rs[0], "p_cap_kpa")));
     let pc_gaps: Vec<f64> = wet
@@ -246,5 +252,40 @@ fn bad_options_are_refused_before_any_work() {
         assert!(!ok, "{args:?} was accepted:\n{log}");
         assert!(log.contains(says), "{args:?}: the error does not name {says}:\n{log}");
         assert!(t.elapsed() < Duration::from_secs(60), "{args:?}: refused only after {:?}", t.elapsed());
+    }
+}
+
+#[test]
+fn grains_at_the_real_density_stay_stable_at_odd_and_even_exchange_intervals() {
+    // scripts/grain_stability.py: the default sample at the paper's density and inertia,
+    // coupled for 500 LBM steps from its start (the water box retreating into the throats,
+    // grains at up to ~0.15 m/s), with exchanges of 4 and 5 LBM steps. With the loads of
+    // the interval's last step alone, 5 steps blew up in every sample tried (a pair in
+    // contact oscillating at the exchange frequency, up to 0.6 m/s, then the Mach guard at
+    // step 380) and 4 steps did not (largest grain speed 0.143 m/s); with the mean of the
+    // last two steps both move their grains alike (0.124 and 0.143 m/s measured). Bound:
+    // both stable, the fastest grain under 0.3 m/s (twice the stable runs, half the
+    // unstable one's speed at failure).
+    let dir = tempfile::tempdir().expect("tempdir");
+    let json = dir.path().join("map.json");
+    let child = common::yade::spawn(
+        common::yade::command("scripts/grain_stability.py")
+            .args(["--exchange-steps", "4,5", "--steps", "500", "--out"])
+            .arg(dir.path().join("server"))
+            .arg("--json")
+            .arg(&json)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    );
+    let o = common::yade::output_within(child, Duration::from_secs(600));
+    let log = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "grain_stability.py failed:\n{log}");
+    let points: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).expect("map.json")).expect("json");
+    for p in points.as_array().expect("a list of points") {
+        println!("{p}");
+        let ex = &p["exchange_steps"];
+        assert_eq!(p["stable"], serde_json::Value::Bool(true), "exchange of {ex} LBM steps: {}", p["what"]);
+        let v = p["max_speed"].as_f64().expect("max_speed").max(p["max_surface_speed"].as_f64().expect("max_surface_speed"));
+        assert!(v < 0.3, "exchange of {ex} LBM steps: a grain reached {v} m/s");
     }
 }
