@@ -152,8 +152,8 @@ def options(argv):
         p.error(f"--dxi {a.dxi}: need 0 < dxi <= 10 lattice units")
     if not (a.suction_tol >= 0 and a.suction_rel_tol >= 0):
         p.error(f"--suction-tol {a.suction_tol} and --suction-rel-tol {a.suction_rel_tol}: need >= 0")
-    if not a.density_scale >= 1:
-        p.error(f"--density-scale {a.density_scale}: need >= 1")
+    if not a.density_scale > 0:
+        p.error(f"--density-scale {a.density_scale}: need > 0")
     if not a.inertia_scale >= 1:
         p.error(f"--inertia-scale {a.inertia_scale}: need >= 1")
     if not a.air_density > 0:
