@@ -9,7 +9,9 @@ water viscosity.
 
 Every exchange it records the fastest grain's speed and spin (its surface speed, omega R)
 and the fluid load; a point is unstable when the run fails (a guard of the server, an
-implausible load) or a grain's speed or surface speed passes --runaway m/s (capillary forces
+implausible load), when a grain's velocity or spin reverses at 12 exchanges in a row while
+growing 2-fold past 0.02 m/s (the signature of an explicit coupling that overshoots), or when a grain's
+speed or surface speed passes --runaway m/s (capillary forces
 on grains of the paper's density drive them at up to ~0.25 m/s in this start). The report
 names what went first: translation or rotation, which grain, at which exchange, and its
 closest gap; --trace keeps every exchange.
@@ -55,6 +57,38 @@ def closest_gap(O, i, spheres):
     return best
 
 
+# The signature of an unstable explicit coupling: a grain's velocity (or spin) reversing at
+# every exchange while it grows, which no load of the fluid drives (the exchanges' loads
+# overshoot). Counted per grain; the speed bound (--runaway) is the backstop.
+OSCILLATION_REVERSALS = 12
+OSCILLATION_GROWTH = 2.0
+# Below this (m/s) a reversing grain is a contact rattling, not a blow-up in the making (the
+# unstable pair of docs/model.md reversed from 0.08 to 0.23 m/s).
+OSCILLATION_SPEED = 0.02
+
+
+class Oscillations:
+    def __init__(self):
+        self.last, self.streak = {}, {}
+
+    def update(self, O, ids):
+        """(grain, 'translation' or 'rotation', speed at the streak's start, now) of the first
+        grain whose velocity or spin has reversed at OSCILLATION_REVERSALS exchanges in a row
+        while growing OSCILLATION_GROWTH-fold, else None."""
+        for i in ids:
+            st = O.bodies[i].state
+            r = O.bodies[i].shape.radius
+            for kind, v in (("translation", st.vel), ("rotation", st.angVel * r)):
+                key = (i, kind)
+                prev = self.last.get(key)
+                n, v0 = self.streak.get(key, (0, v.norm()))
+                n, v0 = (n + 1, v0) if prev is not None and v.dot(prev) < 0 else (0, v.norm())
+                self.last[key], self.streak[key] = v, (n, v0)
+                if n >= OSCILLATION_REVERSALS and v.norm() > OSCILLATION_GROWTH * v0 and v.norm() > OSCILLATION_SPEED:
+                    return i, kind, v0, v.norm()
+        return None
+
+
 def point(O, hy, hr, ds, js, ex, nu, seed, a, trace):
     """One point of the map: a fresh sample, coupled for a.steps LBM steps."""
     from lbmdem.yade import couple
@@ -75,9 +109,17 @@ def point(O, hy, hr, ds, js, ex, nu, seed, a, trace):
            "dem_dt_s": O.dt, "dem_steps_per_exchange": c.substeps, "stable": True, "what": None, "max_speed": 0.0,
            "max_surface_speed": 0.0}
     t0 = time.time()
+    watch = Oscillations()
     try:
         for k in range(a.steps // ex):
             O.run(c.substeps, True)
+            growing = watch.update(O, s.spheres)
+            if growing:
+                i, kind, v0, v1 = growing
+                row.update(stable=False, what=f"oscillation ({kind}): reversed at {OSCILLATION_REVERSALS} exchanges in a row, "
+                                              f"{v0:.3g} -> {v1:.3g} m/s", grain=i, exchange=k, lbm_step=(k + 1) * ex,
+                           gap_m=closest_gap(O, i, s.spheres), force_n=list(c.force(i)), torque_nm=list(c.torque(i)))
+                break
             v = [(O.bodies[i].state.vel.norm(), i) for i in s.spheres]
             w = [(O.bodies[i].state.angVel.norm() * O.bodies[i].shape.radius, i) for i in s.spheres]
             (vm, iv), (wm, iw) = max(v), max(w)
