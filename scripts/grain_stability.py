@@ -40,6 +40,16 @@ def parse(argv):
                         "below 0.25)")
     p.add_argument("--seed", type=ints, default=[1], help="seeds of the grain cloud (each a different packing)")
     p.add_argument("--grains", type=int, default=30)
+    p.add_argument("--sample", choices=["packing", "free"], default="packing",
+                   help="packing: the default sample of scripts/hysteresis.py, from its start; free: one grain of "
+                        "radius 50 um set moving at --v0 through still water in a periodic box of 24^3 nodes of "
+                        "10 um (no contact, no interface: only the fluid's drag and added mass act on it)")
+    p.add_argument("--check", action="store_true",
+                   help="apply lbmdem's stability check (lbmdem.coupling.check_stability): a point it refuses is "
+                        "recorded as refused, with the message")
+    p.add_argument("--v0", type=float, default=0.05, help="--sample free: the grain's start speed (m/s)")
+    p.add_argument("--spin", action="store_true",
+                   help="--sample free: start the grain spinning about z at a surface speed of --v0 instead")
     p.add_argument("--json", default=None, help="write the points here")
     p.add_argument("--trace", default=None,
                    help="write every exchange of every point here (CSV: the fastest and fastest-spinning grains)")
@@ -54,7 +64,7 @@ def closest_gap(O, i, spheres):
         if j != i:
             o = O.bodies[j]
             best = min(best, (b.state.pos - o.state.pos).norm() - b.shape.radius - o.shape.radius)
-    return best
+    return best if math.isfinite(best) else None  # None: no other grain (JSON has no infinity)
 
 
 # The signature of an unstable explicit coupling: a grain's velocity (or spin) reversing at
@@ -89,9 +99,8 @@ class Oscillations:
         return None
 
 
-def point(O, hy, hr, ds, js, ex, nu, seed, a, trace):
-    """One point of the map: a fresh sample, coupled for a.steps LBM steps."""
-    from lbmdem.yade import couple
+def packing(O, hy, hr, ds, js, ex, nu, seed, a):
+    """The default sample of scripts/hysteresis.py: (sphere ids, scene, origin, dx, runaway)."""
     opts = hy.options(["--density-scale", str(ds), "--inertia-scale", str(js), "--exchange-steps", str(ex),
                        "--water-viscosity", str(nu), "--grains", str(a.grains), "--seed", str(seed), "--out", a.out])
     s = hr.prepare(O, opts, lambda m: None)
@@ -102,38 +111,124 @@ def point(O, hy, hr, ds, js, ex, nu, seed, a, trace):
     inset = opts.inset_lu * opts.dx
     scene = hr.scene_toml(opts, size, [lo[k] - origin[k] + inset for k in range(3)],
                           [hi[k] - origin[k] - inset for k in range(3)])
-    for i in s.spheres:
+    return s.spheres, scene, origin, opts.dx, a.runaway
+
+
+# The free grain: radius, box (nodes) and node spacing.
+FREE_RADIUS = 50e-6
+FREE_BOX = 24
+FREE_DX = 10e-6
+
+
+def free_grain(O, hy, ds, nu, a):
+    """One grain at --v0 in still water (see --sample): (sphere ids, scene, origin, dx, runaway).
+    A grain set moving through still water only slows down, so its start speed is the bound."""
+    from yade import utils
+    from yade.wrapper import (
+        Bo1_Sphere_Aabb,
+        ForceResetter,
+        FrictMat,
+        Ig2_Sphere_Sphere_ScGeom,
+        InsertionSortCollider,
+        InteractionLoop,
+        Ip2_FrictMat_FrictMat_FrictPhys,
+        Law2_ScGeom_FrictPhys_CundallStrack,
+        NewtonIntegrator,
+    )
+    opts = hy.options([])
+    O.reset()
+    mat = O.materials.append(FrictMat(density=opts.density * ds, young=opts.young))
+    half = 0.5 * FREE_BOX * FREE_DX
+    b = O.bodies.append(utils.sphere((half, half, half), FREE_RADIUS, material=mat))
+    if a.spin:
+        O.bodies[b].state.angVel = (0, 0, a.v0 / FREE_RADIUS)
+    else:
+        O.bodies[b].state.vel = (a.v0, 0, 0)
+    O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]),
+                 InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_FrictPhys()],
+                                 [Law2_ScGeom_FrictPhys_CundallStrack()]),
+                 NewtonIntegrator(damping=0.0, gravity=(0, 0, 0))]
+    O.dt = 1e-7
+    size = [FREE_BOX * FREE_DX] * 3
+    scene = f"""
+[domain]
+size_m = [{size[0]:.9e}, {size[1]:.9e}, {size[2]:.9e}]
+dx_m = {FREE_DX:.9e}
+[fluid]
+surface_tension_n_m = {opts.surface_tension}
+[fluid.water]
+density_kg_m3 = 1000.0
+kinematic_viscosity_m2_s = {nu}
+[fluid.air]
+density_kg_m3 = {opts.air_density}
+kinematic_viscosity_m2_s = {opts.air_viscosity}
+[numerics]
+tau_water = {opts.tau_water}
+interface_width_lu = {opts.width}
+[[water]]
+shape = "fill"
+kind = "drop"
+[[materials]]
+contact_angle_deg = {opts.theta}
+"""
+    return [b], scene, [0.0, 0.0, 0.0], FREE_DX, a.v0
+
+
+def point(O, hy, hr, ds, js, ex, nu, seed, a, trace):
+    """One point of the map: a fresh sample, coupled for a.steps LBM steps."""
+    from lbmdem import LbmdemError
+    from lbmdem.coupling import held_travel
+    from lbmdem.yade import couple
+    if a.sample == "free":
+        spheres, scene, origin, dx, runaway = free_grain(O, hy, ds, nu, a)
+    else:
+        spheres, scene, origin, dx, runaway = packing(O, hy, hr, ds, js, ex, nu, seed, a)
+    for i in spheres:
         O.bodies[i].state.inertia = O.bodies[i].state.inertia * js
-    c = couple(scene, bodies=s.spheres, lbm_steps=ex, out_dir=a.out, origin=origin, diagnostics_every=25)
-    row = {"seed": seed, "density_scale": ds, "inertia_scale": js, "exchange_steps": ex, "water_viscosity": nu,
+    # The map must run where lbmdem's stability check would refuse (unless --check).
+    base = {"sample": a.sample, "seed": seed, "density_scale": ds, "inertia_scale": js, "exchange_steps": ex,
+            "water_viscosity": nu}
+    try:
+        c = couple(scene, bodies=spheres, lbm_steps=ex, out_dir=a.out, origin=origin, diagnostics_every=25,
+                   allow_unstable=not a.check)
+    except LbmdemError as e:
+        return {**base, "stable": False, "refused": True, "what": f"refused: {e}"}
+    row = {**base, "refused": False,
            "dem_dt_s": O.dt, "dem_steps_per_exchange": c.substeps, "stable": True, "what": None, "max_speed": 0.0,
-           "max_surface_speed": 0.0}
+           "max_surface_speed": 0.0, "max_travel_lu": 0.0, "max_surface_travel_lu": 0.0}
+    interval = c.substeps * O.dt
     t0 = time.time()
     watch = Oscillations()
     try:
         for k in range(a.steps // ex):
             O.run(c.substeps, True)
-            growing = watch.update(O, s.spheres)
+            growing = watch.update(O, spheres)
             if growing:
                 i, kind, v0, v1 = growing
                 row.update(stable=False, what=f"oscillation ({kind}): reversed at {OSCILLATION_REVERSALS} exchanges in a row, "
                                               f"{v0:.3g} -> {v1:.3g} m/s", grain=i, exchange=k, lbm_step=(k + 1) * ex,
-                           gap_m=closest_gap(O, i, s.spheres), force_n=list(c.force(i)), torque_nm=list(c.torque(i)))
+                           gap_m=closest_gap(O, i, spheres), force_n=list(c.force(i)), torque_nm=list(c.torque(i)))
                 break
-            v = [(O.bodies[i].state.vel.norm(), i) for i in s.spheres]
-            w = [(O.bodies[i].state.angVel.norm() * O.bodies[i].shape.radius, i) for i in s.spheres]
+            v = [(O.bodies[i].state.vel.norm(), i) for i in spheres]
+            w = [(O.bodies[i].state.angVel.norm() * O.bodies[i].shape.radius, i) for i in spheres]
             (vm, iv), (wm, iw) = max(v), max(w)
             if trace:
                 b = O.bodies[iv]
                 trace.writerow([seed, ds, js, ex, nu, k, (k + 1) * ex, iv, vm, *b.state.vel, *c.force(iv), iw, wm,
-                                *O.bodies[iw].state.angVel, *c.torque(iw), closest_gap(O, iv, s.spheres)])
+                                *O.bodies[iw].state.angVel, *c.torque(iw), closest_gap(O, iv, spheres)])
+            # How far the held loads would move a grain from rest within one interval.
+            for i in spheres:
+                st = O.bodies[i].state
+                t, ts = held_travel(c.force(i), c.torque(i), st.mass, min(st.inertia), O.bodies[i].shape.radius, interval)
+                row["max_travel_lu"] = max(row["max_travel_lu"], t / dx)
+                row["max_surface_travel_lu"] = max(row["max_surface_travel_lu"], ts / dx)
             row["max_speed"] = max(row["max_speed"], vm)
             row["max_surface_speed"] = max(row["max_surface_speed"], wm)
-            if not (vm < a.runaway and wm < a.runaway):
+            if not (vm < runaway and wm < runaway):
                 rot = not (wm < vm)
                 i = iw if rot else iv
                 row.update(stable=False, what=("rotation" if rot else "translation"), grain=i, exchange=k,
-                           lbm_step=(k + 1) * ex, speed=vm, surface_speed=wm, gap_m=closest_gap(O, i, s.spheres),
+                           lbm_step=(k + 1) * ex, speed=vm, surface_speed=wm, gap_m=closest_gap(O, i, spheres),
                            force_n=list(c.force(i)), torque_nm=list(c.torque(i)))
                 break
     except Exception as e:  # a guard of the server or of the coupling

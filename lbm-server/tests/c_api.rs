@@ -123,7 +123,8 @@ fn c_example_with_fixed_grains_gets_the_standalone_force_bit_for_bit() {
     }
     // The grains sit where pair.c puts them by default: as common::pair::CENTRES.
     assert!((last["gap_m"] - (CENTRES[1][0] - CENTRES[0][0] - 2.0 * RADIUS)).abs() < 1e-12);
-    let want = common::standalone_loads(SCENE, &CENTRES, RADIUS, last["lbm_steps_total"] as u64);
+    let interval = last["lbm_steps_total"] - rows[rows.len() - 2]["lbm_steps_total"];
+    let want = common::standalone_loads(SCENE, &CENTRES, RADIUS, last["lbm_steps_total"] as u64, interval as u64);
     for i in 0..2 {
         for (a, axis) in ["x", "y", "z"].iter().enumerate() {
             let got = last[&format!("f{axis}{i}")];
@@ -153,11 +154,15 @@ fn c_example_with_free_grains_is_pulled_together_by_equal_and_opposite_forces() 
     let late = &rows[rows.len() / 2..];
     let mean = late.iter().map(|r| r["gap_m"]).sum::<f64>() / late.len() as f64;
     assert!(mean < 0.3 * gap0, "mean gap {mean:e} m over the second half: the bridge does not hold the pair");
+    // The bridge pulls at the start and all through the held second half; in between, while
+    // the pair closes at up to ~0.1 m/s, the water's resistance to the approach (drag and
+    // the squeezed gap, in the interval's mean load) can outweigh the pull at an exchange.
+    assert!(rows[0]["fx0"] > 0.0 && rows[0]["fx1"] < 0.0, "the start's bridge must pull: {:?}", rows[0]);
+    assert!(late.iter().all(|r| r["fx0"] > 0.0 && r["fx1"] < 0.0), "the held bridge must pull");
     for r in &rows {
         let (f0, f1) = (r["fx0"], r["fx1"]);
-        assert!(f0 > 0.0 && f1 < 0.0, "{f0:e} {f1:e}");
         // Newton's third law through the fluid: the pair and its bridge are mirror images.
-        assert!((f0 + f1).abs() < 0.01 * f0, "{f0:e} + {f1:e}");
+        assert!((f0 + f1).abs() < 0.01 * f0.abs(), "{f0:e} + {f1:e}");
     }
 }
 

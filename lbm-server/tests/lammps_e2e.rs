@@ -64,7 +64,13 @@ fn lammps_with_fixed_atoms_gets_and_applies_the_standalone_loads() {
     let end = num(&r, "exchange_time") + num(&r, "advance");
     assert!((num(&r, "fluid_time") - end).abs() <= 0.5 * num(&r, "dt_lbm") * (1.0 + 1e-9), "{r}");
     assert_eq!(r["exchanges"].as_u64(), Some(21), "one exchange at step 0 and every 20 steps to 400");
-    let want = common::standalone_loads(SCENE, &CENTRES, RADIUS, r["lbm_steps"].as_u64().expect("steps"));
+    let want = common::standalone_loads(
+        SCENE,
+        &CENTRES,
+        RADIUS,
+        r["lbm_steps"].as_u64().expect("steps"),
+        r["last_interval"].as_u64().expect("last_interval"),
+    );
     for i in 0..2 {
         let (got, applied) = (vec3(&r["received"][i]), vec3(&r["applied"][i]));
         let (torque, applied_torque) = (vec3(&r["received_torque"][i]), vec3(&r["applied_torque"][i]));

@@ -145,7 +145,7 @@ fn served_forces_equal_the_standalone_run_and_the_clock_follows_the_dem() {
     let dem_dt = 0.37 * dt;
     let g = states(&CENTRES);
     let (mut t, mut total) = (0.0, 0);
-    let mut last = None;
+    let (mut last, mut interval) = (None, 0);
     for seq in 1..=30u64 {
         let (h, loads) = request(&mut c, acc.session_key, seq, t, 20.0 * dem_dt, &g);
         assert_eq!(h.status, Status::Ok as u32, "{}", h.message_text());
@@ -153,14 +153,14 @@ fn served_forces_equal_the_standalone_run_and_the_clock_follows_the_dem() {
         total += h.lbm_steps;
         assert_eq!(h.lbm_steps_total, total);
         assert!((h.fluid_time_s - t).abs() <= 0.5 * dt + 1e-18, "fluid clock {} vs DEM {t}", h.fluid_time_s);
-        last = Some(loads);
+        (last, interval) = (Some(loads), h.lbm_steps);
     }
     assert_eq!(total, (30.0 * 20.0 * 0.37f64).round() as u64);
     c.goodbye("test done", Duration::from_secs(10)).expect("goodbye");
     let (status, err) = finish(server, Duration::from_secs(10));
     assert!(status.success(), "server failed: {err}");
 
-    let want = common::standalone_loads(FLUID, &CENTRES, RADIUS, total);
+    let want = common::standalone_loads(FLUID, &CENTRES, RADIUS, total, interval);
     let got = last.expect("replies");
     for i in 0..2 {
         assert_eq!(got[i].id, 100 + i as u64);

@@ -49,7 +49,13 @@ fn yade_fixed_bridge_gets_the_standalone_force() {
     assert!((num(&r, "fluid_time") - num(&r, "dem_time")).abs() <= 0.5 * num(&r, "dt_lbm"));
     // The same scene standalone, the grains as [[grains]].
     let centres: Vec<[f64; 3]> = r["centres"].as_array().expect("centres").iter().map(vec3).collect();
-    let want = common::standalone_loads(r["scene"].as_str().expect("scene"), &centres, num(&r, "radius"), steps);
+    let want = common::standalone_loads(
+        r["scene"].as_str().expect("scene"),
+        &centres,
+        num(&r, "radius"),
+        steps,
+        r["last_interval"].as_u64().expect("last_interval"),
+    );
     for i in 0..2 {
         let got = vec3(&r["received"][i]);
         let applied = vec3(&r["applied"][i]);

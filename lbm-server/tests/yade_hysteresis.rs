@@ -289,3 +289,64 @@ fn grains_at_the_real_density_stay_stable_at_odd_and_even_exchange_intervals() {
         assert!(v < 0.3, "exchange of {ex} LBM steps: a grain reached {v} m/s");
     }
 }
+
+/// Runs scripts/grain_stability.py with `args` (the server's output under `dir`) and returns
+/// its points.
+fn grain_stability(dir: &std::path::Path, tag: &str, args: &[&str]) -> Vec<serde_json::Value> {
+    let json = dir.join(format!("{tag}.json"));
+    let child = common::yade::spawn(
+        common::yade::command("scripts/grain_stability.py")
+            .args(args)
+            .arg("--out")
+            .arg(dir.join(format!("server-{tag}")))
+            .arg("--json")
+            .arg(&json)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    );
+    let o = common::yade::output_within(child, Duration::from_secs(300));
+    let log = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "grain_stability.py {args:?} failed:\n{log}");
+    let points: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("json");
+    let points = points.as_array().expect("a list of points").clone();
+    for p in &points {
+        println!("{tag}: {p}");
+    }
+    points
+}
+
+#[test]
+fn an_exchange_interval_a_free_grain_cannot_hold_is_refused_and_the_longest_allowed_is_stable() {
+    // The stability criterion of the explicit coupling (lbmdem.coupling.check_stability,
+    // docs/model.md "Coupling stability"): a grain of the paper's density (2600 kg/m^3,
+    // R = 50 um) set moving at 0.05 m/s, or spinning at that surface speed, in still water
+    // (grain_stability.py --sample free). Measured: 200 LBM steps per exchange turn its
+    // speed over and grow it past the start's within 400 steps, in translation and in
+    // rotation; the check must refuse them, name the limit and the longest stable interval,
+    // and at that interval (78 steps, set by the rotation) both motions must only slow
+    // down: never faster than the start (a free grain in still water only loses speed).
+    let dir = tempfile::tempdir().expect("tempdir");
+    let free = ["--sample", "free", "--steps", "800"];
+    let unchecked = grain_stability(dir.path(), "unchecked", &[&free[..], &["--exchange-steps", "200"]].concat());
+    assert_eq!(unchecked[0]["stable"], serde_json::Value::Bool(false), "200 steps without the check: {}", unchecked[0]);
+    let refused = grain_stability(dir.path(), "refused", &[&free[..], &["--check", "--exchange-steps", "200"]].concat());
+    let what = refused[0]["what"].as_str().expect("what").to_string();
+    assert!(refused[0]["refused"] == serde_json::Value::Bool(true) && what.contains("stable limit 1.3"), "200 steps: {what}");
+    let longest: u64 = what
+        .split("lbm_steps <= ")
+        .nth(1)
+        .and_then(|s| s.split(|c: char| !c.is_ascii_digit()).next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no longest stable interval in: {what}"));
+    assert!((20..200).contains(&longest), "longest stable interval {longest} steps: {what}");
+    let n = longest.to_string();
+    for spin in [false, true] {
+        let mut args = [&free[..], &["--check", "--exchange-steps", &n]].concat();
+        if spin {
+            args.push("--spin");
+        }
+        let p = &grain_stability(dir.path(), if spin { "spin" } else { "move" }, &args)[0];
+        assert_eq!(p["refused"], serde_json::Value::Bool(false), "{n} steps (spin {spin}) refused: {}", p["what"]);
+        assert_eq!(p["stable"], serde_json::Value::Bool(true), "{n} steps (spin {spin}): {}", p["what"]);
+    }
+}

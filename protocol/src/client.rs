@@ -285,6 +285,8 @@ impl Client {
                 periodic: [false; 3],
                 grains: 0,
                 memory_bytes: 0,
+                water_density_kg_m3: 0.0,
+                water_viscosity_m2_s: 0.0,
             },
             ids: hello.grains.iter().map(|g| g.id).collect(),
             radii: hello.grains.iter().map(|g| g.radius_m).collect(),

@@ -135,6 +135,11 @@ pub struct Accepted {
     pub grains: u64,
     /// Device memory the fields take (bytes).
     pub memory_bytes: u64,
+    /// The water the grains move in: density (kg/m^3) and kinematic viscosity (m^2/s), what
+    /// a DEM code needs to judge whether its exchange interval is stable for its grains
+    /// (lbmdem.coupling.check_stability).
+    pub water_density_kg_m3: f64,
+    pub water_viscosity_m2_s: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -24,4 +24,4 @@ pub mod wire;
 pub use error::ProtocolError;
 
 /// Protocol version; bumped on any change of a wire type's layout or meaning.
-pub const PROTOCOL_VERSION: u32 = 4;
+pub const PROTOCOL_VERSION: u32 = 5;

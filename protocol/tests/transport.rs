@@ -25,6 +25,8 @@ fn accepted(key: u64) -> Accepted {
         periodic: [true; 3],
         grains: 2,
         memory_bytes: 0,
+        water_density_kg_m3: 1000.0,
+        water_viscosity_m2_s: 1e-6,
     }
 }
 

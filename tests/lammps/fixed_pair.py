@@ -55,6 +55,7 @@ f = lmp.numpy.extract_atom("f")
 t = lmp.numpy.extract_atom("torque")
 result = {
     "lbm_steps": c.last["lbm_steps_total"],
+    "last_interval": c.last["lbm_steps"],
     "fluid_time": c.last["fluid_time"],
     "dem_time": c.dem_time(),
     "exchange_time": c.state[0],

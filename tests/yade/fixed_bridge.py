@@ -25,6 +25,7 @@ result = {
     "centres": CENTRES,
     "radius": R,
     "lbm_steps": c.last["lbm_steps_total"],
+    "last_interval": c.last["lbm_steps"],
     "fluid_time": c.last["fluid_time"],
     "dem_time": O.time,
     "dt_lbm": c.bridge.dt,

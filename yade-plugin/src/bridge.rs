@@ -247,6 +247,18 @@ impl Bridge {
         self.client.accepted().dt_s
     }
 
+    /// Density of the scene's water (kg/m^3).
+    #[getter]
+    fn water_density(&self) -> f64 {
+        self.client.accepted().water_density_kg_m3
+    }
+
+    /// Kinematic viscosity of the scene's water (m^2/s).
+    #[getter]
+    fn water_viscosity(&self) -> f64 {
+        self.client.accepted().water_viscosity_m2_s
+    }
+
     #[getter]
     fn lattice(&self) -> [u64; 3] {
         self.client.accepted().lattice

@@ -57,9 +57,10 @@ pub struct GrainLoad {
 }
 
 impl GrainLoad {
-    /// The mean of two loads, part by part.
-    pub fn mean_with(&self, o: &GrainLoad) -> GrainLoad {
-        let m = |a: [f64; 3], b: [f64; 3]| std::array::from_fn(|k| 0.5 * (a[k] + b[k]));
+    /// `(1 - w) self + w o`, part by part (`load_mean`'s running mean).
+    pub fn blend(&self, o: &GrainLoad, w: f64) -> GrainLoad {
+        let m = |a: [f64; 3], b: [f64; 3]| std::array::from_fn(|k| (1.0 - w) * a[k] + w * b[k]);
+        let s = |a: f64, b: f64| (1.0 - w) * a + w * b;
         GrainLoad {
             force: m(self.force, o.force),
             torque: m(self.torque, o.torque),
@@ -67,9 +68,9 @@ impl GrainLoad {
             torque_fluid: m(self.torque_fluid, o.torque_fluid),
             force_korteweg: m(self.force_korteweg, o.force_korteweg),
             torque_korteweg: m(self.torque_korteweg, o.torque_korteweg),
-            wetted_fraction: 0.5 * (self.wetted_fraction + o.wetted_fraction),
-            contact_line_length: 0.5 * (self.contact_line_length + o.contact_line_length),
-            area: 0.5 * (self.area + o.area),
+            wetted_fraction: s(self.wetted_fraction, o.wetted_fraction),
+            contact_line_length: s(self.contact_line_length, o.contact_line_length),
+            area: s(self.area, o.area),
         }
     }
 

@@ -7,6 +7,7 @@
 use crate::grid::{Dims, Setup, FLUID};
 
 pub mod contact_line;
+pub mod load_mean;
 pub mod loads;
 pub mod solid_map;
 pub mod sphere;

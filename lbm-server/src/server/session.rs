@@ -26,6 +26,7 @@ use super::handshake::{scene_of, Refusal};
 use super::plausible::implausible_load;
 use crate::backend::{make_solver, Backend};
 use crate::output::grains::GrainTable;
+use crate::particles::load_mean::{self, LoadMean};
 use crate::particles::Sphere;
 use crate::scene::Scene;
 use crate::solver::{Diagnostics, Solver};
@@ -65,10 +66,10 @@ pub struct Session {
     pub shifted_now: f64,
     /// The last water analysis, and the fields it was made from (for the interface motion).
     pub analysis: Option<Analysis>,
-    /// The loads one step before the end of the last interval, and that step: the reply
-    /// sends the mean of them and the loads at the end (`table`); None after an interval
-    /// of no step, whose reply sends the loads of the current state.
-    pub before_last: Option<(u64, Vec<crate::particles::GrainLoad>)>,
+    /// The mean of the loads over the last interval's window (`particles::load_mean`), which
+    /// the reply sends (`table`); empty after an interval of no step, whose reply sends the
+    /// loads of the current state.
+    pub load_mean: LoadMean,
 }
 
 impl Session {
@@ -98,7 +99,7 @@ impl Session {
             shift: Default::default(),
             shifted_now: 0.0,
             analysis: None,
-            before_last: None,
+            load_mean: LoadMean::default(),
             scene,
             solver,
             key,
@@ -192,6 +193,8 @@ impl Session {
             periodic: std::array::from_fn(|a| self.scene.geometry.periodic(a)),
             grains: self.ids.len() as u64,
             memory_bytes: self.scene.estimate_bytes(),
+            water_density_kg_m3: self.scene.file.fluid.water.density_kg_m3,
+            water_viscosity_m2_s: self.scene.file.fluid.water.kinematic_viscosity_m2_s,
         }
     }
 
@@ -355,9 +358,11 @@ impl Session {
         let mut done = 0;
         let mut chunk = 8u64;
         self.shifted_now = 0.0;
-        self.before_last = None;
-        if n == 1 {
-            self.note_before_last().map_err(|e| failed("integrating the grain loads", from, e))?;
+        self.load_mean = LoadMean::default();
+        // The loads are sampled after each step of the window at the interval's end.
+        let quiet = n - load_mean::window(n);
+        if load_mean::samples_before(n) {
+            self.note_loads().map_err(|e| failed("integrating the grain loads", from, e))?;
         }
         while done < n {
             let at_step = from + done;
@@ -369,9 +374,7 @@ impl Session {
             if let Some(next) = self.shift.steps_to_next(at_step) {
                 k = k.min(next);
             }
-            if done + 1 < n {
-                k = k.min(n - 1 - done);
-            }
+            k = if done < quiet { k.min(quiet - done) } else { 1 };
             let t = Instant::now();
             if moving {
                 // In the group [g0, g1) the grains stand at centre + v g1; a group is short
@@ -389,8 +392,8 @@ impl Session {
                 self.solver.advance(k).map_err(|e| failed("advancing", from + done, e))?;
             }
             done += k;
-            if done + 1 == n {
-                self.note_before_last().map_err(|e| failed("integrating the grain loads", from + done, e))?;
+            if done > quiet {
+                self.note_loads().map_err(|e| failed("integrating the grain loads", from + done, e))?;
             }
             chunk = next_chunk(t.elapsed().as_secs_f64(), chunk).max(1);
             if done < n {
@@ -400,10 +403,10 @@ impl Session {
         Ok(n)
     }
 
-    /// Keep the loads of the current step for the mean that `table` sends.
-    fn note_before_last(&mut self) -> anyhow::Result<()> {
+    /// Add the loads of the current step to the mean that `table` sends.
+    fn note_loads(&mut self) -> anyhow::Result<()> {
         if !self.ids.is_empty() {
-            self.before_last = Some((self.solver.step_count(), self.solver.grain_loads()?));
+            self.load_mean.add(self.solver.step_count(), self.solver.grain_loads()?);
         }
         Ok(())
     }
@@ -442,19 +445,10 @@ impl Session {
         if self.ids.is_empty() {
             return Ok(GrainTable::default());
         }
-        let mut loads = self.solver.grain_loads()?;
-        // The mean of the last two steps' loads: the lattice's loads carry a period-2
-        // (odd-even) ripple, which an interval of an odd number of steps samples with
-        // alternating sign; held over the interval, it drove a pair of real-density
-        // grains in contact into a growing oscillation (docs/model.md, "Coupling
-        // stability").
-        if let Some((step, before)) = &self.before_last {
-            if step + 1 == self.solver.step_count() && before.len() == loads.len() {
-                for (l, b) in loads.iter_mut().zip(before) {
-                    *l = l.mean_with(b);
-                }
-            }
-        }
+        // The mean over the last interval's window (particles::load_mean), or, after no step,
+        // the loads of the current state.
+        let m = &self.load_mean;
+        let loads = if m.samples > 0 && m.step == self.solver.step_count() { m.mean.clone() } else { self.solver.grain_loads()? };
         Ok(GrainTable::from_loads(&loads, self.solver.grains(), &self.scene.units, self.scene.geometry.origin_m())?)
     }
 

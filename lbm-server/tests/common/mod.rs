@@ -17,7 +17,7 @@ pub mod yade;
 
 use lbm_server::backend::{make_solver, Backend};
 use lbm_server::grid::{profile, Dims, Flag, Setup, FLUID};
-use lbm_server::particles::{paint, Sphere};
+use lbm_server::particles::{load_mean, paint, Sphere};
 use lbm_server::physics::params::LatticeParams;
 use lbm_server::solver::{Fields, Solver};
 use std::io::Write;
@@ -202,11 +202,17 @@ impl Drop for Timer {
     }
 }
 
-/// The loads after `steps` steps of a scene run standalone, as a served interval sends them
-/// (the mean of the last two steps): `fluid_toml` (no grains, no
+/// The loads after `steps` steps of a scene run standalone, as a served interval of the last
+/// `interval` of them sends them (the mean over its window, particles::load_mean): `fluid_toml` (no grains, no
 /// output) with equal grains of `radius` (m) at `centres` (m) as [[grains]]. What a coupled
 /// run of the same scene must reproduce (tests/serve.rs, tests/yade_e2e.rs).
-pub fn standalone_loads(fluid_toml: &str, centres: &[[f64; 3]], radius: f64, steps: u64) -> lbm_server::output::grains::GrainTable {
+pub fn standalone_loads(
+    fluid_toml: &str,
+    centres: &[[f64; 3]],
+    radius: f64,
+    steps: u64,
+    interval: u64,
+) -> lbm_server::output::grains::GrainTable {
     let mut text = fluid_toml.to_string();
     for c in centres {
         text += &format!("[[grains]]\ncentre_m = [{:e}, {:e}, {:e}]\nradius_m = {radius:e}\n", c[0], c[1], c[2]);
@@ -214,10 +220,19 @@ pub fn standalone_loads(fluid_toml: &str, centres: &[[f64; 3]], radius: f64, ste
     text += "[output]\nsteps = 1\n";
     let scene = lbm_server::scene::Scene::from_toml_str(&text).expect("scene");
     let mut solver = make_solver(&scene.setup(), Backend::from_env()).expect("solver");
-    // What a served interval sends: the mean of its last two steps' loads (server::session).
-    solver.advance(steps - 1).expect("advance");
-    let before = solver.grain_loads().expect("loads");
-    solver.advance(1).expect("advance");
-    let loads: Vec<_> = solver.grain_loads().expect("loads").iter().zip(&before).map(|(l, b)| l.mean_with(b)).collect();
+    // What a served interval sends: the mean over its window (server::session).
+    assert!((1..=steps).contains(&interval), "interval {interval} of {steps} steps");
+    let window = load_mean::window(interval);
+    solver.advance(steps - interval).expect("advance");
+    let mut mean = load_mean::LoadMean::default();
+    if load_mean::samples_before(interval) {
+        mean.add(solver.step_count(), solver.grain_loads().expect("loads"));
+    }
+    solver.advance(interval - window).expect("advance");
+    for _ in 0..window {
+        solver.advance(1).expect("advance");
+        mean.add(solver.step_count(), solver.grain_loads().expect("loads"));
+    }
+    let loads = mean.mean;
     lbm_server::output::grains::GrainTable::from_loads(&loads, solver.grains(), &scene.units, scene.geometry.origin_m()).expect("table")
 }

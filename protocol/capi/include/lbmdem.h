@@ -33,7 +33,7 @@ extern "C" {
 #endif
 
 /* Protocol version of this header (lbmdem_protocol_version() says the library's). */
-#define LBMDEM_PROTOCOL_VERSION 4u
+#define LBMDEM_PROTOCOL_VERSION 5u
 
 /* Request flags for lbmdem_exchange (protocol/src/wire.rs). */
 #define LBMDEM_FLAG_DIAGNOSTICS 1u /* reductions and guards on this exchange */
@@ -124,6 +124,8 @@ size_t lbmdem_reply_size(void); /* sizeof(lbmdem_reply) in the library: 728 */
 
 double lbmdem_dx(const lbmdem_session *session);             /* lattice spacing (m) */
 double lbmdem_dt(const lbmdem_session *session);             /* LBM time step (s) */
+double lbmdem_water_density(const lbmdem_session *session);  /* kg/m^3 */
+double lbmdem_water_viscosity(const lbmdem_session *session); /* kinematic, m^2/s */
 int lbmdem_lattice(const lbmdem_session *session, uint64_t out[3]); /* nodes per axis */
 int lbmdem_is_open(const lbmdem_session *session);           /* 0 after a failure */
 const char *lbmdem_session_id(const lbmdem_session *session);

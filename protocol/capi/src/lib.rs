@@ -361,6 +361,29 @@ pub unsafe extern "C" fn lbmdem_dt(s: *const Session) -> f64 {
     unsafe { with(s, f64::NAN, |s| s.client.accepted().dt_s) }
 }
 
+/// Density of the scene's water (kg/m^3); NaN for NULL. With `lbmdem_water_viscosity`, what
+/// the stability criterion of an explicit coupling needs (docs/protocol.md).
+///
+/// # Safety
+/// `s` is NULL or an open handle.
+#[no_mangle]
+#[allow(unsafe_code)]
+pub unsafe extern "C" fn lbmdem_water_density(s: *const Session) -> f64 {
+    // SAFETY: as the function's contract.
+    unsafe { with(s, f64::NAN, |s| s.client.accepted().water_density_kg_m3) }
+}
+
+/// Kinematic viscosity of the scene's water (m^2/s); NaN for NULL.
+///
+/// # Safety
+/// `s` is NULL or an open handle.
+#[no_mangle]
+#[allow(unsafe_code)]
+pub unsafe extern "C" fn lbmdem_water_viscosity(s: *const Session) -> f64 {
+    // SAFETY: as the function's contract.
+    unsafe { with(s, f64::NAN, |s| s.client.accepted().water_viscosity_m2_s) }
+}
+
 /// Grid nodes per axis into `out[3]`; 0 on success, -1 for NULL.
 ///
 /// # Safety

@@ -14,7 +14,25 @@ import warnings
 
 from ._native import FLAG_ANALYSIS, FLAG_CHECKPOINT, FLAG_DIAGNOSTICS, FLAG_FRAME, Bridge, LbmdemError, scene_text
 
-__all__ = ["Coupling", "check_interval"]
+__all__ = ["Coupling", "STABLE_GAIN", "check_interval", "exchange_gain", "held_travel"]
+
+#: The largest exchange gain (``exchange_gain``) a coupling may run at. The explicit coupling
+#: holds the fluid's load of one exchange over the next interval; a free grain set moving in
+#: still water went unstable (its speed reversing and growing) above a gain of 1.47 in
+#: translation and 1.68 in rotation and stayed stable up to 1.21 and 1.56, at grain densities
+#: of 0.03-1 times 2600 kg/m^3 and intervals of 1-200 LBM steps (docs/model.md, "Coupling
+#: stability"; ``scripts/grain_stability.py --sample free``).
+STABLE_GAIN = 1.3
+
+
+def held_travel(force, torque, mass, inertia, radius, interval):
+    """How far one exchange's held load moves a grain from rest within the interval (s):
+    ``(|F| T^2 / (2 m), R |tau| T^2 / (2 I))``, the centre's travel and the surface's travel
+    by rotation, in m. The explicit coupling overshoots once this passes a fraction of a
+    lattice spacing (docs/model.md, "Coupling stability")."""
+    f = math.sqrt(sum(x * x for x in force))
+    t = math.sqrt(sum(x * x for x in torque))
+    return f * interval * interval / (2.0 * mass), radius * t * interval * interval / (2.0 * inertia)
 
 
 def check_interval(substeps, lbm_steps):
@@ -25,6 +43,39 @@ def check_interval(substeps, lbm_steps):
     for name, v in (("substeps", substeps), ("lbm_steps", lbm_steps)):
         if v is not None and not (isinstance(v, int) and v >= 1):
             raise LbmdemError(f"{name} must be an integer >= 1, got {v!r}")
+
+
+def exchange_gain(mass, inertia, radius, interval, water_density, water_viscosity):
+    """``(translation, rotation)``: the share of a free grain's velocity (spin) that the water
+    takes away within one exchange interval (s) when the grain starts moving, from the
+    impulse of an impulsively started sphere: Stokes drag, its unsteady (Basset) part and
+    the added mass, ``6 pi mu R (T + 2 R sqrt(T / (pi nu))) + rho V / 2`` over m, and in
+    rotation ``8 pi mu R^3 (T + 2/3 R sqrt(T / (pi nu)))`` over I. Within 12 % of what the
+    lattice gives from 10 LBM steps on, and above it for shorter intervals, where the
+    lattice's response is still building up at the speed of sound (docs/model.md)."""
+    mu = water_density * water_viscosity
+    t, r = interval, radius
+    memory = r * math.sqrt(t / (math.pi * water_viscosity))
+    added = 0.5 * water_density * 4.0 / 3.0 * math.pi * r ** 3
+    translation = (6.0 * math.pi * mu * r * (t + 2.0 * memory) + added) / mass
+    rotation = 8.0 * math.pi * mu * r ** 3 * (t + 2.0 / 3.0 * memory) / inertia
+    return translation, rotation
+
+
+def largest_stable_interval(mass, inertia, radius, water_density, water_viscosity):
+    """The longest interval (s) whose ``exchange_gain`` stays at ``STABLE_GAIN``; 0 when the
+    added mass alone passes it (the gain grows with the interval)."""
+    def gain(t):
+        return max(exchange_gain(mass, inertia, radius, t, water_density, water_viscosity))
+    if gain(0.0) >= STABLE_GAIN:
+        return 0.0
+    lo, hi = 0.0, 1e-12
+    while gain(hi) < STABLE_GAIN:
+        lo, hi = hi, 2.0 * hi
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if gain(mid) < STABLE_GAIN else (lo, mid)
+    return lo
 
 
 class Coupling:
@@ -59,6 +110,36 @@ class Coupling:
         span = lbm_steps * self.bridge.dt
         n = max(1, math.ceil(span / dem_dt - 1e-9))
         return n, span / n
+
+    def check_stability(self, ids, masses, inertias, radii, interval):
+        """Refuse an exchange interval (s) at which a grain, were it free, would go unstable:
+        ``exchange_gain`` above ``STABLE_GAIN`` (translation or rotation). Names the grain,
+        the gain, the limit and the longest stable interval. A grain held by its contacts
+        can stay stable beyond it (docs/model.md), but any grain may come free."""
+        rho, nu = self.bridge.water_density, self.bridge.water_viscosity
+        worst = None
+        for i, m, inertia, r in zip(ids, masses, inertias, radii, strict=True):
+            if not (m > 0 and inertia > 0):
+                continue
+            gains = exchange_gain(m, inertia, r, interval, rho, nu)
+            g = max(gains)
+            if g > STABLE_GAIN and (worst is None or g > worst[0]):
+                worst = (g, i, m, inertia, r, "translation" if gains[0] >= gains[1] else "rotation")
+        if worst is None:
+            return
+        g, i, m, inertia, r, kind = worst
+        t_max = largest_stable_interval(m, inertia, r, rho, nu)
+        steps = t_max / self.bridge.dt
+        fix = (f"exchange at most every {t_max:.3e} s ({math.floor(steps)} LBM steps: lbm_steps <= {math.floor(steps)})"
+               if steps >= 1 else
+               f"no interval is stable for it: the added mass of the water passes the limit; give the grain more than "
+               f"{rho / (2.0 * STABLE_GAIN):.0f} kg/m^3")
+        message = (f"grain {i} (mass {m:.3e} kg, radius {r:.3e} m): an exchange interval of {interval:.3e} s "
+                          f"({interval / self.bridge.dt:.3g} LBM steps) has a {kind} gain of {g:.2f}, above the stable "
+                          f"limit {STABLE_GAIN} of the explicit coupling (a free grain would oscillate and grow: "
+                          f"docs/model.md, 'Coupling stability'); {fix}, or pass allow_unstable=True to run it anyway")
+        self.bridge.close()
+        raise LbmdemError(message)
 
     def exchange_states(self, time_s, advance, pos, vel, ang, iteration, gathered):
         """One exchange of the gathered states (flat SI lists) at DEM time ``time_s`` for

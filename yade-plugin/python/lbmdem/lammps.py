@@ -18,7 +18,9 @@ velocities and angular velocities at the current time, asks the fluid to advance
 torques into the per-atom torque every step. These are the conventions of lbmdem.yade:
 the same lag (loads of the interval just computed, applied over the next), the same fluid
 clock check, the same request methods (``shift``, ``analyse``, ``frame``, ``checkpoint``)
-and the same ``last``, ``analysis`` and ``timing`` (``lbmdem.coupling.Coupling``).
+and the same ``last``, ``analysis`` and ``timing`` (``lbmdem.coupling.Coupling``), and the
+same refusal of an exchange interval at which a free atom would go unstable
+(``allow_unstable=True`` runs it anyway; LAMMPS's spheres are taken solid, I = 2/5 m r^2).
 
 What LAMMPS needs:
 - ``units si`` (the protocol is SI; other unit styles are refused) and an atom style with
@@ -102,7 +104,7 @@ class Coupling(coupling.Coupling):
 
     def __init__(self, lmp, scene, *, atoms=None, substeps=None, lbm_steps=None, materials=None, out_dir=None,
                  origin=(0.0, 0.0, 0.0), session=None, server=None, backend=None, diagnostics_every=0, fix_id="lbmdem",
-                 hello_timeout=300.0, step_timeout=None, resume=None):
+                 hello_timeout=300.0, step_timeout=None, resume=None, allow_unstable=False):
         coupling.check_interval(substeps, lbm_steps)
         self.lmp = lmp
         if lmp.extract_setting("world_size") != 1:
@@ -138,6 +140,11 @@ class Coupling(coupling.Coupling):
                   resume=resume)
         dt = lmp.extract_global("dt")
         self.substeps, cut = self.interval(substeps, lbm_steps, dt)
+        if not allow_unstable:
+            mass = lmp.numpy.extract_atom("rmass")[: len(tags)][perm]
+            r = radius[perm]
+            # atom_style sphere: solid spheres, I = 2/5 m r^2.
+            self.check_stability(ids, mass.tolist(), (0.4 * mass * r * r).tolist(), r.tolist(), self.substeps * cut)
         if cut != dt:
             lmp.command(f"timestep {cut!r}")
         self._start_step = lmp.extract_global("ntimestep")

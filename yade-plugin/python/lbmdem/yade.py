@@ -20,6 +20,11 @@ DEM iterations of at most the current ``O.dt`` that span them, and cuts ``O.dt``
 (``coupling.substeps`` says how many). Call it after ``O.dt`` is set (e.g. from
 ``PWaveTimeStep``).
 
+``couple`` refuses an exchange interval at which a free grain of the coupled ones would go
+unstable under the explicit coupling (``lbmdem.coupling.check_stability``: the message names
+the grain and the longest stable interval); ``allow_unstable=True`` runs it anyway, for
+stability studies. Grains with all six degrees of freedom blocked are not checked.
+
 Because the loads are permanent forces, ``utils.getStress()`` (contacts only) does not see
 them.
 
@@ -61,7 +66,7 @@ class Coupling(coupling.Coupling):
 
     def __init__(self, scene, *, bodies=None, substeps=None, lbm_steps=None, materials=None, out_dir=None, origin=(0.0, 0.0, 0.0),
                  session=None, server=None, backend=None, diagnostics_every=0, label="lbmdem",
-                 hello_timeout=300.0, step_timeout=None, resume=None):
+                 hello_timeout=300.0, step_timeout=None, resume=None, allow_unstable=False):
         from yade import O
         from yade.wrapper import NewtonIntegrator, PyRunner, Sphere
 
@@ -85,6 +90,11 @@ class Coupling(coupling.Coupling):
                   diagnostics_every=diagnostics_every, origin=origin, materials=materials, session=session, server=server,
                   out_dir=out_dir, backend=backend, hello_timeout=hello_timeout, step_timeout=step_timeout, resume=resume)
         self.substeps, dt = self.interval(substeps, lbm_steps, O.dt)
+        if not allow_unstable:
+            # Grains with every degree of freedom blocked do not move under the loads.
+            free = [b for b in self.bodies if b.state.blockedDOFs != "xyzXYZ"]
+            self.check_stability([b.id for b in free], [b.state.mass for b in free], [min(b.state.inertia) for b in free],
+                                 [b.shape.radius for b in free], self.substeps * dt)
         if dt != O.dt:
             O.dt = dt
         self.name = f"_lbmdem_{self.bridge.session.replace('-', '_')}"
