@@ -186,7 +186,7 @@ def point(O, hy, hr, ds, js, ex, nu, seed, a, trace):
     for i in spheres:
         O.bodies[i].state.inertia = O.bodies[i].state.inertia * js
     # The map must run where lbmdem's stability check would refuse (unless --check).
-    base = {"sample": a.sample, "seed": seed, "density_scale": ds, "inertia_scale": js, "exchange_steps": ex,
+    base = {"sample": a.sample, "spin": a.spin, "seed": seed, "density_scale": ds, "inertia_scale": js, "exchange_steps": ex,
             "water_viscosity": nu}
     try:
         c = couple(scene, bodies=spheres, lbm_steps=ex, out_dir=a.out, origin=origin, diagnostics_every=25,
