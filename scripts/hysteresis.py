@@ -94,8 +94,10 @@ def options(argv):
     g.add_argument("--max-points", type=int, default=30, help="most path steps in all")
     g = p.add_argument_group("relaxation after each shift")
     g.add_argument("--exchange-steps", type=int, default=2,
-                   help="LBM steps per DEM-LBM exchange (the loads are held in between; 1-100 measured stable "
-                        "at the real grain density: docs/model.md, 'Coupling stability')")
+                   help="LBM steps per DEM-LBM exchange (the loads are held in between; the packing ran stable "
+                        "with 1-1600 at the real grain density, and couple() refuses an interval at which a free "
+                        "grain would not be, about 50 steps for the defaults' smallest grain: docs/model.md, "
+                        "'Coupling stability')")
     g.add_argument("--relax-every", type=int, default=250, help="LBM steps between two convergence checks")
     g.add_argument("--relax-max", type=int, default=5000,
                    help="most LBM steps of one relaxation (a Haines jump of the default sample at the real grain "
