@@ -77,6 +77,16 @@ OSCILLATION_GROWTH = 2.0
 OSCILLATION_SPEED = 0.02
 
 
+def held_travel(force, torque, mass, inertia, radius, interval):
+    """How far one exchange's held load would move a grain from rest within the interval (s)
+    were nothing else acting: ``(|F| T^2 / (2 m), R |tau| T^2 / (2 I))`` in m, the centre's
+    travel and the surface's by rotation. Recorded per point: in the packing it passed 50
+    lattice spacings at stable points (the contacts carry the load), so it is no criterion."""
+    f = math.sqrt(sum(x * x for x in force))
+    t = math.sqrt(sum(x * x for x in torque))
+    return f * interval * interval / (2.0 * mass), radius * t * interval * interval / (2.0 * inertia)
+
+
 class Oscillations:
     def __init__(self):
         self.last, self.streak = {}, {}
@@ -177,7 +187,6 @@ contact_angle_deg = {opts.theta}
 def point(O, hy, hr, ds, js, ex, nu, seed, a, trace):
     """One point of the map: a fresh sample, coupled for a.steps LBM steps."""
     from lbmdem import LbmdemError
-    from lbmdem.coupling import held_travel
     from lbmdem.yade import couple
     if a.sample == "free":
         spheres, scene, origin, dx, runaway = free_grain(O, hy, ds, nu, a)

@@ -14,7 +14,7 @@ import warnings
 
 from ._native import FLAG_ANALYSIS, FLAG_CHECKPOINT, FLAG_DIAGNOSTICS, FLAG_FRAME, Bridge, LbmdemError, scene_text
 
-__all__ = ["Coupling", "STABLE_GAIN", "check_interval", "exchange_gain", "held_travel"]
+__all__ = ["Coupling", "STABLE_GAIN", "check_interval", "exchange_gain", "largest_stable_interval"]
 
 #: The largest exchange gain (``exchange_gain``) a coupling may run at. The explicit coupling
 #: holds the fluid's load of one exchange over the next interval; a free grain set moving in
@@ -23,16 +23,6 @@ __all__ = ["Coupling", "STABLE_GAIN", "check_interval", "exchange_gain", "held_t
 #: of 0.03-1 times 2600 kg/m^3 and intervals of 1-200 LBM steps (docs/model.md, "Coupling
 #: stability"; ``scripts/grain_stability.py --sample free``).
 STABLE_GAIN = 1.3
-
-
-def held_travel(force, torque, mass, inertia, radius, interval):
-    """How far one exchange's held load moves a grain from rest within the interval (s):
-    ``(|F| T^2 / (2 m), R |tau| T^2 / (2 I))``, the centre's travel and the surface's travel
-    by rotation, in m. The explicit coupling overshoots once this passes a fraction of a
-    lattice spacing (docs/model.md, "Coupling stability")."""
-    f = math.sqrt(sum(x * x for x in force))
-    t = math.sqrt(sum(x * x for x in torque))
-    return f * interval * interval / (2.0 * mass), radius * t * interval * interval / (2.0 * inertia)
 
 
 def check_interval(substeps, lbm_steps):
@@ -130,14 +120,17 @@ class Coupling:
         g, i, m, inertia, r, kind = worst
         t_max = largest_stable_interval(m, inertia, r, rho, nu)
         steps = t_max / self.bridge.dt
-        fix = (f"exchange at most every {t_max:.3e} s ({math.floor(steps)} LBM steps: lbm_steps <= {math.floor(steps)})"
-               if steps >= 1 else
-               f"no interval is stable for it: the added mass of the water passes the limit; give the grain more than "
-               f"{rho / (2.0 * STABLE_GAIN):.0f} kg/m^3")
+        if t_max == 0.0:
+            fix = (f"no interval is stable for it (the water's added mass alone passes the limit): give it a density "
+                   f"above {rho / (2.0 * STABLE_GAIN):.0f} kg/m^3")
+        elif steps < 1:
+            fix = f"even one LBM step ({self.bridge.dt:.3e} s) is too long for it: make it heavier or the water less viscous"
+        else:
+            fix = f"exchange at most every {t_max:.3e} s ({math.floor(steps)} LBM steps: lbm_steps <= {math.floor(steps)})"
         message = (f"grain {i} (mass {m:.3e} kg, radius {r:.3e} m): an exchange interval of {interval:.3e} s "
-                          f"({interval / self.bridge.dt:.3g} LBM steps) has a {kind} gain of {g:.2f}, above the stable "
-                          f"limit {STABLE_GAIN} of the explicit coupling (a free grain would oscillate and grow: "
-                          f"docs/model.md, 'Coupling stability'); {fix}, or pass allow_unstable=True to run it anyway")
+                   f"({interval / self.bridge.dt:.3g} LBM steps) has a {kind} gain of {g:.2f}, above the stable limit "
+                   f"{STABLE_GAIN} of the explicit coupling (a free grain would oscillate and grow: docs/model.md, "
+                   f"'Coupling stability'); {fix}, or pass allow_unstable=True to run it anyway")
         self.bridge.close()
         raise LbmdemError(message)
 
