@@ -130,7 +130,7 @@ FREE_BOX = 24
 FREE_DX = 10e-6
 
 
-def free_grain(O, hy, ds, nu, a):
+def free_grain(O, hy, hr, ds, nu, a):
     """One grain at --v0 in still water (see --sample): (sphere ids, scene, origin, dx, runaway).
     A grain set moving through still water only slows down, so its start speed is the bound."""
     from yade import utils
@@ -145,7 +145,7 @@ def free_grain(O, hy, ds, nu, a):
         Law2_ScGeom_FrictPhys_CundallStrack,
         NewtonIntegrator,
     )
-    opts = hy.options([])
+    opts = hy.options(["--water-viscosity", str(nu)])
     O.reset()
     mat = O.materials.append(FrictMat(density=opts.density * ds, young=opts.young))
     half = 0.5 * FREE_BOX * FREE_DX
@@ -164,18 +164,7 @@ def free_grain(O, hy, ds, nu, a):
 [domain]
 size_m = [{size[0]:.9e}, {size[1]:.9e}, {size[2]:.9e}]
 dx_m = {FREE_DX:.9e}
-[fluid]
-surface_tension_n_m = {opts.surface_tension}
-[fluid.water]
-density_kg_m3 = 1000.0
-kinematic_viscosity_m2_s = {nu}
-[fluid.air]
-density_kg_m3 = {opts.air_density}
-kinematic_viscosity_m2_s = {opts.air_viscosity}
-[numerics]
-tau_water = {opts.tau_water}
-interface_width_lu = {opts.width}
-[[water]]
+{hr.fluid_toml(opts)}[[water]]
 shape = "fill"
 kind = "drop"
 [[materials]]
@@ -189,7 +178,7 @@ def point(O, hy, hr, ds, js, ex, nu, seed, a, trace):
     from lbmdem import LbmdemError
     from lbmdem.yade import couple
     if a.sample == "free":
-        spheres, scene, origin, dx, runaway = free_grain(O, hy, ds, nu, a)
+        spheres, scene, origin, dx, runaway = free_grain(O, hy, hr, ds, nu, a)
     else:
         spheres, scene, origin, dx, runaway = packing(O, hy, hr, ds, js, ex, nu, seed, a)
     for i in spheres:

@@ -129,15 +129,9 @@ def prepare(O, opts, log):
     return Sample(O, spheres, walls, triax)
 
 
-def scene_toml(opts, size, water_lo, water_hi):
-    """The fluid scene: a periodic box of air with the walls' box full of water."""
-    v = lambda x: "[" + ", ".join(f"{c:.9e}" for c in x) + "]"  # noqa: E731
-    return f"""
-# scripts/hysteresis.py: periodic box = walls' box + {opts.margin_lu} lu of air all round
-[domain]
-size_m = {v(size)}
-dx_m = {opts.dx:.9e}
-[fluid]
+def fluid_toml(opts):
+    """The [fluid] and [numerics] tables of the options' water and air."""
+    return f"""[fluid]
 surface_tension_n_m = {opts.surface_tension}
 [fluid.water]
 density_kg_m3 = 1000.0
@@ -148,7 +142,18 @@ kinematic_viscosity_m2_s = {opts.air_viscosity}
 [numerics]
 tau_water = {opts.tau_water}
 interface_width_lu = {opts.width}
-[[water]]
+"""
+
+
+def scene_toml(opts, size, water_lo, water_hi):
+    """The fluid scene: a periodic box of air with the walls' box full of water."""
+    v = lambda x: "[" + ", ".join(f"{c:.9e}" for c in x) + "]"  # noqa: E731
+    return f"""
+# scripts/hysteresis.py: periodic box = walls' box + {opts.margin_lu} lu of air all round
+[domain]
+size_m = {v(size)}
+dx_m = {opts.dx:.9e}
+{fluid_toml(opts)}[[water]]
 shape = "box"
 min_m = {v(water_lo)}
 max_m = {v(water_hi)}

@@ -262,27 +262,14 @@ fn grains_at_the_real_density_stay_stable_at_odd_and_even_exchange_intervals() {
     // grains at up to ~0.15 m/s), with exchanges of 4 and 5 LBM steps. With the loads of
     // the interval's last step alone, 5 steps blew up in every sample tried (a pair in
     // contact oscillating at the exchange frequency, up to 0.6 m/s, then the Mach guard at
-    // step 380) and 4 steps did not (largest grain speed 0.143 m/s); with the mean of the
-    // last two steps both move their grains alike (0.124 and 0.143 m/s measured). Bound:
+    // step 380) and 4 steps did not (largest grain speed 0.143 m/s); with the loads averaged
+    // (the last two steps, 0.124 and 0.143 m/s measured; the interval mean since) both move
+    // their grains alike. Bound:
     // both stable, the fastest grain under 0.3 m/s (twice the stable runs, half the
     // unstable one's speed at failure).
     let dir = tempfile::tempdir().expect("tempdir");
-    let json = dir.path().join("map.json");
-    let child = common::yade::spawn(
-        common::yade::command("scripts/grain_stability.py")
-            .args(["--exchange-steps", "4,5", "--steps", "500", "--out"])
-            .arg(dir.path().join("server"))
-            .arg("--json")
-            .arg(&json)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped()),
-    );
-    let o = common::yade::output_within(child, Duration::from_secs(600));
-    let log = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
-    assert!(o.status.success(), "grain_stability.py failed:\n{log}");
-    let points: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).expect("map.json")).expect("json");
-    for p in points.as_array().expect("a list of points") {
-        println!("{p}");
+    let points = grain_stability(dir.path(), "map", &["--exchange-steps", "4,5", "--steps", "500"], Duration::from_secs(600));
+    for p in &points {
         let ex = &p["exchange_steps"];
         assert_eq!(p["stable"], serde_json::Value::Bool(true), "exchange of {ex} LBM steps: {}", p["what"]);
         let v = p["max_speed"].as_f64().expect("max_speed").max(p["max_surface_speed"].as_f64().expect("max_surface_speed"));
@@ -290,9 +277,9 @@ fn grains_at_the_real_density_stay_stable_at_odd_and_even_exchange_intervals() {
     }
 }
 
-/// Runs scripts/grain_stability.py with `args` (the server's output under `dir`) and returns
-/// its points.
-fn grain_stability(dir: &std::path::Path, tag: &str, args: &[&str]) -> Vec<serde_json::Value> {
+/// Runs scripts/grain_stability.py with `args` (the server's output under `dir`) within
+/// `limit` and returns its points.
+fn grain_stability(dir: &std::path::Path, tag: &str, args: &[&str], limit: Duration) -> Vec<serde_json::Value> {
     let json = dir.join(format!("{tag}.json"));
     let child = common::yade::spawn(
         common::yade::command("scripts/grain_stability.py")
@@ -304,7 +291,7 @@ fn grain_stability(dir: &std::path::Path, tag: &str, args: &[&str]) -> Vec<serde
             .stdout(Stdio::piped())
             .stderr(Stdio::piped()),
     );
-    let o = common::yade::output_within(child, Duration::from_secs(300));
+    let o = common::yade::output_within(child, limit);
     let log = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert!(o.status.success(), "grain_stability.py {args:?} failed:\n{log}");
     let points: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("json");
@@ -314,6 +301,9 @@ fn grain_stability(dir: &std::path::Path, tag: &str, args: &[&str]) -> Vec<serde
     }
     points
 }
+
+/// How long one free-grain point of grain_stability.py may take (about 5 s here).
+const FREE_LIMIT: Duration = Duration::from_secs(300);
 
 #[test]
 fn an_exchange_interval_a_free_grain_cannot_hold_is_refused_and_the_longest_allowed_is_stable() {
@@ -327,9 +317,9 @@ fn an_exchange_interval_a_free_grain_cannot_hold_is_refused_and_the_longest_allo
     // down: never faster than the start (a free grain in still water only loses speed).
     let dir = tempfile::tempdir().expect("tempdir");
     let free = ["--sample", "free", "--steps", "800"];
-    let unchecked = grain_stability(dir.path(), "unchecked", &[&free[..], &["--exchange-steps", "200"]].concat());
+    let unchecked = grain_stability(dir.path(), "unchecked", &[&free[..], &["--exchange-steps", "200"]].concat(), FREE_LIMIT);
     assert_eq!(unchecked[0]["stable"], serde_json::Value::Bool(false), "200 steps without the check: {}", unchecked[0]);
-    let refused = grain_stability(dir.path(), "refused", &[&free[..], &["--check", "--exchange-steps", "200"]].concat());
+    let refused = grain_stability(dir.path(), "refused", &[&free[..], &["--check", "--exchange-steps", "200"]].concat(), FREE_LIMIT);
     let what = refused[0]["what"].as_str().expect("what").to_string();
     assert!(refused[0]["refused"] == serde_json::Value::Bool(true) && what.contains("stable limit 1.3"), "200 steps: {what}");
     let longest: u64 = what
@@ -345,7 +335,7 @@ fn an_exchange_interval_a_free_grain_cannot_hold_is_refused_and_the_longest_allo
         if spin {
             args.push("--spin");
         }
-        let p = &grain_stability(dir.path(), if spin { "spin" } else { "move" }, &args)[0];
+        let p = &grain_stability(dir.path(), if spin { "spin" } else { "move" }, &args, FREE_LIMIT)[0];
         assert_eq!(p["refused"], serde_json::Value::Bool(false), "{n} steps (spin {spin}) refused: {}", p["what"]);
         assert_eq!(p["stable"], serde_json::Value::Bool(true), "{n} steps (spin {spin}): {}", p["what"]);
     }
