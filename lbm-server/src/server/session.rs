@@ -357,6 +357,9 @@ impl Session {
         let group = if speed > 0.0 { ((MOVE_PER_GROUP_LU / speed).floor() as u64).clamp(1, MAX_GROUP_STEPS) } else { MAX_GROUP_STEPS };
         let mut done = 0;
         let mut chunk = 8u64;
+        // Steps and wall time since `alive` was last asked: it is asked once a chunk's worth
+        // of steps is done, however the pieces were cut (the window's are one step each).
+        let (mut since, mut t) = (0u64, Instant::now());
         self.shifted_now = 0.0;
         self.load_mean = LoadMean::default();
         // The loads are sampled after each step of the window at the interval's end.
@@ -375,7 +378,6 @@ impl Session {
                 k = k.min(next);
             }
             k = if done < quiet { k.min(quiet - done) } else { 1 };
-            let t = Instant::now();
             if moving {
                 // In the group [g0, g1) the grains stand at centre + v g1; a group is short
                 // enough that no centre moves more than MOVE_PER_GROUP_LU in it.
@@ -395,9 +397,13 @@ impl Session {
             if done > quiet {
                 self.note_loads().map_err(|e| failed("integrating the grain loads", from + done, e))?;
             }
-            chunk = next_chunk(t.elapsed().as_secs_f64(), chunk).max(1);
-            if done < n {
-                alive()?;
+            since += k;
+            if since >= chunk {
+                chunk = next_chunk(t.elapsed().as_secs_f64(), chunk).max(1);
+                (since, t) = (0, Instant::now());
+                if done < n {
+                    alive()?;
+                }
             }
         }
         Ok(n)
