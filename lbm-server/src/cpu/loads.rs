@@ -8,39 +8,47 @@ use super::stencil::Stencil;
 use super::{neg, Engine};
 use crate::particles::contact_line::{cut, divisions, face_triangles, vertex, FACES};
 use crate::particles::loads::{LOAD_WORDS, PURE_PHASE};
-use crate::particles::{min_image, GrainLoad, Sphere};
+use crate::particles::{GrainLoad, Sphere};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
+/// The links of one grain from fluid nodes into its boundary solids, grouped by fluid
+/// node: what `load_words` needs of the solid map, kept until the map changes (a repaint
+/// or a restart) so that a load integration reads populations and phi, not the map.
+#[derive(Clone, Debug, Default)]
+pub(super) struct GrainLinks {
+    /// Each fluid node next to the grain: its index, its coordinates, whether all its
+    /// neighbours are reached without wrapping, and the end of its links in `links`.
+    nodes: Vec<LinkNode>,
+    /// (direction into the solid, slot of g_i at the node); the solids are the grain's own
+    /// (its segment), so the grain's kinematics give their bounce-back terms.
+    links: Vec<(u8, u32)>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct LinkNode {
+    f: u32,
+    at: [u32; 3],
+    inner: bool,
+    end: u32,
+}
+
 impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     /// The loads of every grain, in the grains' order.
-    pub(super) fn loads(&self) -> Vec<GrainLoad> {
-        (0..self.map.grains.len()).into_par_iter().map(|h| GrainLoad::from_words(&self.load_words(h))).collect()
-    }
-
-    /// Isotropic gradient of phi at node f (the loads' interface normal).
-    fn grad_phi(&self, f: usize) -> Vector3<f64> {
-        let mut grad = Vector3::zeros();
-        let c = self.dims.coords(f);
-        for i in 1..G::Q {
-            let ph = self.phi[self.dims.neighbour_at(c, G::E[i])].f64();
-            grad += lattice_vector(G::E[i]) * (G::W[i] * ph / G::CS2);
+    pub(super) fn loads(&mut self) -> Vec<GrainLoad> {
+        if self.load_links.is_none() {
+            let this = &*self;
+            let links = (0..this.map.grains.len()).into_par_iter().map(|h| this.grain_links(h)).collect();
+            self.load_links = Some(links);
         }
-        grad
+        let links = self.load_links.as_deref().unwrap_or_default();
+        let this = &*self;
+        links.par_iter().enumerate().map(|(h, l)| GrainLoad::from_words(&this.load_words(h, l))).collect()
     }
 
-    /// The words of particles::loads::GrainLoad::from_words for grain `h`.
-    ///
-    /// The links from fluid nodes into the grain's boundary solids are taken grouped by
-    /// fluid node: a node's phase field, density and gradient (18 neighbour reads) serve all
-    /// of its links, about four on a sphere, instead of being read again for each. The sum is
-    /// the same as forces.wgsl's link by link, in another order.
-    fn load_words(&self, h: usize) -> [f64; LOAD_WORDS] {
-        let p = &self.p;
-        let sp = &self.map.grains[h];
-        let centre = Vector3::from(sp.centre);
-        let (beta, kappa, gamma) = (p.beta(), p.kappa(), p.sigma);
-        // (fluid node, direction into the solid, the solid)
+    /// The links of grain `h` in the order of the sorted (fluid node, direction, solid)
+    /// triples, the order the load sums run in.
+    fn grain_links(&self, h: usize) -> GrainLinks {
         let mut links: Vec<(usize, usize, usize)> = Vec::with_capacity(6 * self.map.segments[h].len());
         for &s in &self.map.segments[h] {
             let s = s as usize;
@@ -53,60 +61,107 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             }
         }
         links.sort_unstable();
-        let mut w = [0.0; LOAD_WORDS];
-        let mut node = usize::MAX;
-        let (mut phi, mut rho, mut fk, mut gn) = (0.0, 0.0, 0.0, 0.0);
-        let (mut grad, mut nh, mut at) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
-        for &(f, i, s) in &links {
-            if f != node {
-                node = f;
-                phi = self.phi[f].f64();
-                rho = p.density(phi);
-                grad = self.grad_phi(f);
-                gn = grad.norm();
-                nh = if gn > 1e-9 { grad / gn } else { Vector3::zeros() };
-                fk = beta * phi * phi * (1.0 - phi) * (1.0 - phi) + 0.5 * kappa * gn * gn;
-                let c = self.dims.coords(f);
-                at = Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64);
+        let d = self.dims;
+        let inner = |c: usize, len: usize| c >= 1 && c + 1 < len;
+        let mut out = GrainLinks { nodes: Vec::new(), links: Vec::with_capacity(links.len()) };
+        for &(f, i, _) in &links {
+            if out.nodes.last().is_none_or(|n| n.f as usize != f) {
+                let c = d.coords(f);
+                let inner = inner(c[0], d.nx) && inner(c[1], d.ny) && inner(c[2], d.nz);
+                out.nodes.push(LinkNode { f: f as u32, at: c.map(|v| v as u32), inner, end: 0 });
             }
-            let e = lattice_vector(G::E[i]);
-            // The link's midpoint, relative to the centre (periodic images): the momentum
-            // exchange's lever.
-            let x = at + 0.5 * e;
-            let r = Vector3::from(min_image(self.dims, x.into(), centre.into()));
-            let uw = Vector3::from(sp.surface_velocity(r.into()));
-            // pull_g(f, OPP[i]), whose source is the solid s: the bounced-back population.
-            let gin = (self.g[self.slot(G::Q, i, f)] + T::of(self.wall_g(f, G::OPP[i], s))).f64();
-            let gout = gin + 2.0 * G::W[i] * e.dot(&uw) / G::CS2;
-            let da = e * (-2.0 * G::W[i] / G::CS2);
-            let exchange = rho * ((gout + gin) * e - (gout - gin) * uw);
-            let korteweg = fk * da - kappa * grad * grad.dot(&da);
-            let line = gamma * gn * (da - nh * nh.dot(&da));
-            // Words 0-2 / 9-11, 6-8 / 15-17 and 31-33 / 34-36 (the diffuse line); the sharp
-            // line's 3-5 / 12-14 come from the mesh.
-            for (fw, tw, v) in [(0, 9, exchange), (6, 15, korteweg), (31, 34, line)] {
-                let t = r.cross(&v);
+            out.links.push((i as u8, self.slot(G::Q, i, f) as u32));
+            out.nodes.last_mut().expect("pushed").end = out.links.len() as u32;
+        }
+        out
+    }
+
+    /// Isotropic gradient of phi at node f (the loads' interface normal); `off` holds the
+    /// index offsets of the directions, used where no neighbour wraps.
+    fn grad_phi(&self, node: &LinkNode, off: &[isize]) -> Vector3<f64> {
+        let mut grad = Vector3::zeros();
+        let c = node.at.map(|v| v as usize);
+        for i in 1..G::Q {
+            let k = if node.inner { (node.f as isize + off[i]) as usize } else { self.dims.neighbour_at(c, G::E[i]) };
+            let ph = self.phi[k].f64();
+            grad += lattice_vector(G::E[i]) * (G::W[i] * ph / G::CS2);
+        }
+        grad
+    }
+
+    /// The words of particles::loads::GrainLoad::from_words for grain `h`, whose links are `l`.
+    ///
+    /// The links from fluid nodes into the grain's boundary solids are taken grouped by
+    /// fluid node: a node's phase field, density and gradient (18 neighbour reads) serve all
+    /// of its links, about four on a sphere, instead of being read again for each. The sum is
+    /// the same as forces.wgsl's link by link, in another order.
+    fn load_words(&self, h: usize, l: &GrainLinks) -> [f64; LOAD_WORDS] {
+        let p = &self.p;
+        let sp = &self.map.grains[h];
+        let centre = Vector3::from(sp.centre);
+        let (beta, kappa, gamma) = (p.beta(), p.kappa(), p.sigma);
+        let (nx, plane) = (self.dims.nx as isize, self.plane_len() as isize);
+        let off: Vec<isize> = G::E.iter().map(|e| e[0] as isize + nx * e[1] as isize + plane * e[2] as isize).collect();
+        let len = Vector3::new(self.dims.nx as f64, self.dims.ny as f64, self.dims.nz as f64);
+        let moving = sp.is_moving();
+        let mut w = [0.0; LOAD_WORDS];
+        let mut first = 0;
+        for node in &l.nodes {
+            let f = node.f as usize;
+            let phi = self.phi[f].f64();
+            let rho = p.density(phi);
+            let grad = self.grad_phi(node, &off);
+            let gn = grad.norm();
+            let nh = if gn > 1e-9 { grad / gn } else { Vector3::zeros() };
+            let fk = beta * phi * phi * (1.0 - phi) * (1.0 - phi) + 0.5 * kappa * gn * gn;
+            let at = Vector3::new(node.at[0] as f64, node.at[1] as f64, node.at[2] as f64);
+            // The periodic image of the centre nearest the node (particles::min_image): its
+            // links' midpoints, half a link away, have the same one on any grain smaller
+            // than half the box.
+            let image = (at - centre).zip_map(&len, |d, l| l * (d / l).round());
+            for &(i, slot) in &l.links[first..node.end as usize] {
+                let i = i as usize;
+                let e = lattice_vector(G::E[i]);
+                // The link's midpoint, relative to the centre: the momentum exchange's lever.
+                let r = at + 0.5 * e - centre - image;
+                let uw = Vector3::from(sp.surface_velocity(r.into()));
+                // Ladd's term 2 w_i (e_i . u_w) / cs2 of the link (wall_g): pull_g(f, OPP[i]),
+                // whose source is a solid of this grain, is the bounced-back population less
+                // it, and the outgoing one plus it.
+                let ladd = 2.0 * G::W[i] * (e[0] * uw[0] + e[1] * uw[1] + e[2] * uw[2]) / G::CS2;
+                let gin = (self.g[slot as usize] + T::of(if moving { -ladd } else { 0.0 })).f64();
+                let gout = gin + ladd;
+                let da = e * (-2.0 * G::W[i] / G::CS2);
+                let exchange = rho * ((gout + gin) * e - (gout - gin) * uw);
+                let korteweg = fk * da - kappa * grad * grad.dot(&da);
+                let line = gamma * gn * (da - nh * nh.dot(&da));
+                // Words 0-2 / 9-11, 6-8 / 15-17 and 31-33 / 34-36 (the diffuse line); the sharp
+                // line's 3-5 / 12-14 come from the mesh.
+                for (fw, tw, v) in [(0, 9, exchange), (6, 15, korteweg), (31, 34, line)] {
+                    let t = r.cross(&v);
+                    for a in 0..3 {
+                        w[fw + a] += v[a];
+                        w[tw + a] += t[a];
+                    }
+                }
+                let ns = r / r.norm().max(1e-9);
+                let area = da.dot(&ns);
+                w[18] += phi * area;
+                w[19] += area;
                 for a in 0..3 {
-                    w[fw + a] += v[a];
-                    w[tw + a] += t[a];
+                    w[24 + a] += phi * da[a];
+                }
+                // The link's pressure, from the populations it exchanges (at rest g = w_i p*).
+                let pressure = rho * G::CS2 * (gin + gout) / (2.0 * G::W[i]);
+                if phi > 1.0 - PURE_PHASE {
+                    w[27] += pressure;
+                    w[28] += 1.0;
+                } else if phi < PURE_PHASE {
+                    w[29] += pressure;
+                    w[30] += 1.0;
                 }
             }
-            let ns = r / r.norm().max(1e-9);
-            let area = da.dot(&ns);
-            w[18] += phi * area;
-            w[19] += area;
-            for a in 0..3 {
-                w[24 + a] += phi * da[a];
-            }
-            // The link's pressure, from the populations it exchanges (at rest g = w_i p*).
-            let pressure = rho * G::CS2 * (gin + gout) / (2.0 * G::W[i]);
-            if phi > 1.0 - PURE_PHASE {
-                w[27] += pressure;
-                w[28] += 1.0;
-            } else if phi < PURE_PHASE {
-                w[29] += pressure;
-                w[30] += 1.0;
-            }
+            first = node.end as usize;
         }
         self.contact_line(sp, &mut w);
         w

@@ -62,6 +62,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let rebased = self.rebase();
         if !r.is_empty() {
             self.repaint(&r, &region, saved);
+            self.load_links = None;
         }
         if rebased || !r.is_empty() {
             self.refresh_ghosts();

@@ -107,7 +107,11 @@ impl SolidMap {
 
     /// A solid node with a fluid neighbour in the hydrodynamic stencil.
     pub fn is_boundary(&self, n: usize) -> bool {
-        self.flags[n] != FLUID && self.stencil.iter().any(|&e| self.flags[self.dims.neighbour(n, e)] == FLUID)
+        if self.flags[n] == FLUID {
+            return false;
+        }
+        let c = self.dims.coords(n);
+        self.stencil.iter().any(|&e| self.flags[self.dims.neighbour_at(c, e)] == FLUID)
     }
 
     /// All boundary solids: walls first, then each grain's segment.

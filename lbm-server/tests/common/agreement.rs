@@ -123,6 +123,9 @@ pub fn assert_moving_agree(what: &str, a: &mut dyn Solver, b: &mut dyn Solver, t
         b.set_grains(st).expect("reference grains");
         a.advance(2).expect("advance");
         b.advance(2).expect("reference advance");
+        // Loads taken after every move on one side only: a backend that keeps anything of
+        // the solid map for its loads must drop it at each repaint, or the final loads differ.
+        a.grain_loads().expect("loads");
     }
     assert_agree(what, a, b, tol);
     let (da, db) = (a.diagnostics().expect("diag"), b.diagnostics().expect("reference diag"));
