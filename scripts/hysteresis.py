@@ -1,6 +1,7 @@
 """Drying and wetting of a confined granular sample: the soil-water hysteresis of the paper.
 
     yade scripts/hysteresis.py [options]          # small default sample, minutes on 2 cores
+    yade scripts/hysteresis.py --medium           # the paper's resolution and path with a bulk, ~1 h on 2 cores
     yade scripts/hysteresis.py --paper            # the paper's setup (3,750 grains, 350^3-class grid)
     yade scripts/hysteresis.py --help             # every option, with its default
 
@@ -42,11 +43,23 @@ PAPER = {
     "margin_lu": 35, "max_points": 200, "density_scale": 1.0, "inertia_scale": 1.0,
 }
 
+# The paper's DEM parameters (the defaults), resolution and path (Sr 0.96 -> 0.06 -> 0.99) with
+# as many grains as a 2-core machine runs in about an hour on the CPU engine: a sample with a
+# bulk, where air can be trapped (docs/hysteresis.md, "--medium"). Relaxations are capped
+# shorter than the paper's; the rows say which did not converge.
+MEDIUM = {
+    "grains": 50, "dx": 5e-6, "relax_max": 2500, "start_relax_max": 4000, "dxi": None, "dsr": 0.15, "sr_min": 0.06,
+    "sr_max": 0.99, "margin_lu": 8, "max_points": 30, "density_scale": 1.0, "inertia_scale": 1.0,
+}
+
 
 def options(argv):
     p = argparse.ArgumentParser(prog="yade scripts/hysteresis.py", description=__doc__.splitlines()[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--paper", action="store_true", help="the paper's setup: " + json.dumps(PAPER))
+    preset = p.add_mutually_exclusive_group()
+    preset.add_argument("--paper", action="store_true", help="the paper's setup: " + json.dumps(PAPER))
+    preset.add_argument("--medium", action="store_true",
+                        help="the paper's resolution and path with a bulk, about an hour on 2 cores: " + json.dumps(MEDIUM))
     g = p.add_argument_group("sample (paper Table 1)")
     g.add_argument("--grains", type=int, default=30, help="number of grains (paper: 3750)")
     g.add_argument("--d-min", type=float, default=80e-6, help="smallest diameter (m)")
@@ -125,6 +138,10 @@ def options(argv):
                    help="continue the run in DIR from its last checkpoint (its options.json holds the options)")
     g.add_argument("--stop-after", type=int, default=0, help="stop (resumable) after this many path points; 0: run to the end")
     a = p.parse_args(argv)
+    if a.paper or a.medium:
+        # A preset's values are defaults: options given with it still win (--medium --grains 20).
+        p.set_defaults(**(PAPER if a.paper else MEDIUM))
+        a = p.parse_args(argv)
     if a.resume:
         path = os.path.join(a.resume, "options.json")
         try:
@@ -143,9 +160,6 @@ def options(argv):
         a.out = a.resume = here
         a.stop_after, a.checkpoint_every = stop, every
         return a
-    if a.paper:
-        for k, v in PAPER.items():
-            setattr(a, k, v)
     if not (0 < a.d_min <= a.d_max):
         p.error(f"--d-min {a.d_min} and --d-max {a.d_max}: need 0 < d_min <= d_max")
     if not (0 < a.sr_min < a.sr_max <= 1):
@@ -193,7 +207,7 @@ def main(argv):
     log(f"{a.grains} grains, D {a.d_min * 1e6:.0f}-{a.d_max * 1e6:.0f} um; confined box ~{side * 1e3:.3f} mm; "
         f"fluid grid ~{n}^3 = {nodes / 1e6:.2f} M nodes of {a.dx * 1e6:g} um, ~{gib:.2f} GiB on the device")
     log(f"path Sr -> {a.sr_min} -> {a.sr_max}, up to {a.max_points} steps of at most {a.relax_max} LBM steps: "
-        f"~{nodes * a.relax_max * a.max_points / 5e6 / 3600:.1f} h at 5 MLUPS (lavapipe), "
+        f"~{nodes * a.relax_max * a.max_points / 25e6 / 3600:.1f} h at 25 MLUPS (the CPU engine's fluid on 2 cores), "
         f"~{nodes * a.relax_max * a.max_points / 3e9 / 60:.1f} min at 3 GLUPS (a data-centre GPU), at most")
     if a.density_scale != 1 or a.inertia_scale != 1:
         log(f"warning: --density-scale {a.density_scale:g} and --inertia-scale {a.inertia_scale:g} make the grains "

@@ -404,6 +404,9 @@ class Run:
             self.phase = "drying"
             self.maybe_checkpoint()
         while self.points < opts.max_points:
+            if opts.stop_after and self.points >= opts.stop_after:
+                self.log(f"stopping after {self.points} points (--stop-after); resume with --resume {opts.out}")
+                return False
             if self.phase in ("start", "drying") and self.sr <= opts.sr_min:
                 self.phase = "wetting"
             if self.phase == "wetting" and self.sr >= opts.sr_max:
@@ -418,9 +421,6 @@ class Run:
             if self.phase == "wetting" and self.sr <= before:
                 self.log(f"wetting stalled at Sr {self.sr:.3f} (no interface left to move): stopping")
                 break
-            if opts.stop_after and self.points >= opts.stop_after:
-                self.log(f"stopping after {self.points} points (--stop-after); resume with --resume {opts.out}")
-                return False
         return True
 
     def maybe_checkpoint(self):

@@ -19,6 +19,8 @@
 //!   triaxial controller's state (its memory of the wall moves, and its stiffness unless
 //!   updated every iteration), so every run goes on from the scene it has just saved and
 //!   loaded back, as a resumed run does.
+//! - A slice of `--medium` (start and one drying step) has the preset's sample and grid, one
+//!   progress line per step, and finite, physical rows and the figures.
 //! - Bad options are refused before any work, naming the option.
 //! - Grains at the paper's density and inertia stay stable at odd and even exchange
 //!   intervals (scripts/grain_stability.py; docs/model.md, "Coupling stability").
@@ -236,6 +238,62 @@ fn a_resumed_run_continues_as_the_uninterrupted_one() {
     }
 }
 
+/// The first two states of `--medium` (start and one drying step) with relaxations cut at
+/// 250 steps: the preset's sample and grid are those it states, and its outputs are there
+/// and physical.
+#[test]
+fn a_slice_of_the_medium_preset_is_physical() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().to_str().expect("utf-8 path");
+    let args = [
+        "--medium",
+        "--out",
+        out,
+        "--start-relax-max",
+        "250",
+        "--relax-max",
+        "250",
+        "--relax-every",
+        "125",
+        "--max-points",
+        "2",
+        "--vtk-at",
+        "",
+    ];
+    let t = Instant::now();
+    let (ok, log) = hysteresis(&args, Duration::from_secs(900));
+    println!("{log}\n[medium slice: {:.0} s]", t.elapsed().as_secs_f64());
+    assert!(ok, "hysteresis.py --medium failed:\n{log}");
+    let opts: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("options.json")).expect("options.json")).expect("json");
+    assert_eq!((opts["grains"].as_u64(), opts["dx"].as_f64()), (Some(50), Some(5e-6)), "the preset's sample: {opts}");
+    // One line per path step, with the ETA.
+    assert_eq!(log.lines().filter(|l| l.contains(" Sr ") && l.contains("ETA")).count(), 2, "progress lines:\n{log}");
+    let rs = rows(&dir.path().join("hysteresis.csv"));
+    assert_eq!(rs.len(), 2, "start and one drying step");
+    let (s0, s1) = (num(&rs[0], "saturation"), num(&rs[1], "saturation"));
+    // The water box fills the walls' box less half a node: Sr starts near the paper's 0.96
+    // (0.952 measured); one drying step of --dsr 0.15 at most, the shift capped at 1 lu.
+    assert!(s0 > 0.9 && s0 < 1.0, "start Sr {s0}");
+    assert!(s1 < s0 && s1 > s0 - 0.3, "drying took Sr from {s0} to {s1}");
+    for r in &rs {
+        for k in ["suction_kpa", "p_cap_kpa", "p_cap_grain_kpa", "porosity", "largest_cluster_share"] {
+            assert!(num(r, k).is_finite(), "point {}: {k} = {}", r["point"], r[k]);
+        }
+        assert!(num(r, "clusters") >= 1.0, "point {}: no water cluster", r["point"]);
+        // Eq. 11 against the grain-force form, as in the default run (measured 0.372 / 0.388
+        // and 0.360 / 0.364 kPa at 500 and 2,500 steps).
+        let (a, b) = (num(r, "p_cap_kpa"), num(r, "p_cap_grain_kpa"));
+        assert!((a - b).abs() <= 0.05 + 0.05 * a.abs().max(b.abs()), "point {}: p_cap {a} vs {b} kPa", r["point"]);
+        let por = num(r, "porosity");
+        assert!(por > 0.3 && por < 0.6, "point {}: porosity {por}", r["point"]);
+    }
+    for f in ["fig3_suction.png", "fig4_pcap.png", "fig5_topology.png", "relax.csv"] {
+        let m = std::fs::metadata(dir.path().join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(m.len() > 100, "{f} is nearly empty");
+    }
+}
+
 #[test]
 fn bad_options_are_refused_before_any_work() {
     for (args, says) in [
@@ -246,6 +304,7 @@ fn bad_options_are_refused_before_any_work() {
         (&["--start-relax-max", "0"][..], "--start-relax-max"),
         (&["--air-density", "-1"][..], "--air-density"),
         (&["--resume", "/nonexistent/run"][..], "--resume"),
+        (&["--paper", "--medium"][..], "--medium"),
     ] {
         let t = Instant::now();
         let (ok, log) = hysteresis(args, Duration::from_secs(120));

@@ -6,17 +6,29 @@
 use super::real::Real;
 use super::stencil::Stencil;
 use super::{neg, Engine};
+use crate::grid::FLUID;
 use crate::particles::contact_line::{cut, divisions, face_triangles, vertex, FACES};
 use crate::particles::loads::{LOAD_WORDS, PURE_PHASE};
 use crate::particles::{GrainLoad, Sphere};
 use nalgebra::Vector3;
 use rayon::prelude::*;
+use std::collections::{BTreeMap, BTreeSet};
 
-/// The links of one grain from fluid nodes into its boundary solids, grouped by fluid
-/// node: what `load_words` needs of the solid map, kept until the map changes (a repaint
-/// or a restart) so that a load integration reads populations and phi, not the map.
+/// What the loads need of the solid map, kept until the map changes (a repaint or a
+/// restart) so that a load integration reads populations and phi, not the map.
 #[derive(Clone, Debug, Default)]
-pub(super) struct GrainLinks {
+pub(super) struct LoadCache {
+    grains: Vec<GrainLinks>,
+    /// Whether a node's phi is current: fluid nodes and boundary solids (ghost phi), the
+    /// nodes the sharp contact line interpolates from.
+    live: Vec<bool>,
+    /// The unit geodesic meshes (`unit_mesh`) of the grains' division counts.
+    meshes: BTreeMap<usize, Vec<[f64; 3]>>,
+}
+
+/// The links of one grain from fluid nodes into its boundary solids, grouped by fluid node.
+#[derive(Clone, Debug, Default)]
+struct GrainLinks {
     /// Each fluid node next to the grain: its index, its coordinates, whether all its
     /// neighbours are reached without wrapping, and the end of its links in `links`.
     nodes: Vec<LinkNode>,
@@ -36,14 +48,20 @@ struct LinkNode {
 impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     /// The loads of every grain, in the grains' order.
     pub(super) fn loads(&mut self) -> Vec<GrainLoad> {
-        if self.load_links.is_none() {
+        if self.load_cache.is_none() {
             let this = &*self;
-            let links = (0..this.map.grains.len()).into_par_iter().map(|h| this.grain_links(h)).collect();
-            self.load_links = Some(links);
+            let grains = (0..this.map.grains.len()).into_par_iter().map(|h| this.grain_links(h)).collect();
+            let mut live: Vec<bool> = self.flags.par_iter().map(|&f| f == FLUID).collect();
+            for &s in &self.boundary {
+                live[s as usize] = true;
+            }
+            let meshes = self.map.grains.iter().map(|g| divisions(g.radius)).collect::<BTreeSet<_>>();
+            let meshes = meshes.into_iter().map(|n| (n, unit_mesh(n))).collect();
+            self.load_cache = Some(LoadCache { grains, live, meshes });
         }
-        let links = self.load_links.as_deref().unwrap_or_default();
         let this = &*self;
-        links.par_iter().enumerate().map(|(h, l)| GrainLoad::from_words(&this.load_words(h, l))).collect()
+        let cache = this.load_cache.as_ref().expect("built above");
+        cache.grains.par_iter().enumerate().map(|(h, l)| GrainLoad::from_words(&this.load_words(h, l, cache))).collect()
     }
 
     /// The links of grain `h` in the order of the sorted (fluid node, direction, solid)
@@ -95,7 +113,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     /// fluid node: a node's phase field, density and gradient (18 neighbour reads) serve all
     /// of its links, about four on a sphere, instead of being read again for each. The sum is
     /// the same as forces.wgsl's link by link, in another order.
-    fn load_words(&self, h: usize, l: &GrainLinks) -> [f64; LOAD_WORDS] {
+    fn load_words(&self, h: usize, l: &GrainLinks, cache: &LoadCache) -> [f64; LOAD_WORDS] {
         let p = &self.p;
         let sp = &self.map.grains[h];
         let centre = Vector3::from(sp.centre);
@@ -104,6 +122,10 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let off: Vec<isize> = G::E.iter().map(|e| e[0] as isize + nx * e[1] as isize + plane * e[2] as isize).collect();
         let len = Vector3::new(self.dims.nx as f64, self.dims.ny as f64, self.dims.nz as f64);
         let moving = sp.is_moving();
+        // The links' populations read in one pass first: scattered over the planes, they
+        // miss the cache, and independent loads wait for memory together rather than one by
+        // one between the links' arithmetic.
+        let g: Vec<T> = l.links.iter().map(|&(_, slot)| self.g[slot as usize]).collect();
         let mut w = [0.0; LOAD_WORDS];
         let mut first = 0;
         for node in &l.nodes {
@@ -119,7 +141,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             // links' midpoints, half a link away, have the same one on any grain smaller
             // than half the box.
             let image = (at - centre).zip_map(&len, |d, l| l * (d / l).round());
-            for &(i, slot) in &l.links[first..node.end as usize] {
+            for (&(i, _), &g) in l.links[first..node.end as usize].iter().zip(&g[first..node.end as usize]) {
                 let i = i as usize;
                 let e = lattice_vector(G::E[i]);
                 // The link's midpoint, relative to the centre: the momentum exchange's lever.
@@ -129,7 +151,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                 // whose source is a solid of this grain, is the bounced-back population less
                 // it, and the outgoing one plus it.
                 let ladd = 2.0 * G::W[i] * (e[0] * uw[0] + e[1] * uw[1] + e[2] * uw[2]) / G::CS2;
-                let gin = (self.g[slot as usize] + T::of(if moving { -ladd } else { 0.0 })).f64();
+                let gin = (g + T::of(if moving { -ladd } else { 0.0 })).f64();
                 let gout = gin + ladd;
                 let da = e * (-2.0 * G::W[i] / G::CS2);
                 let exchange = rho * ((gout + gin) * e - (gout - gin) * uw);
@@ -163,26 +185,33 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             }
             first = node.end as usize;
         }
-        self.contact_line(sp, &mut w);
+        self.contact_line(sp, cache, &mut w);
         w
     }
 
     /// Walk the grain's geodesic mesh (particles::contact_line): the sharp line's force,
     /// torque and length (words 3-5, 12-14, 20) and the wet cap's area vector (21-23).
-    fn contact_line(&self, sp: &Sphere, w: &mut [f64; LOAD_WORDS]) {
+    fn contact_line(&self, sp: &Sphere, cache: &LoadCache, w: &mut [f64; LOAD_WORDS]) {
         let theta = self.p.contact_angle(sp.material as usize);
         let gamma = self.p.sigma;
         let n = divisions(sp.radius);
+        let mesh = &cache.meshes[&n];
+        // The mesh hangs from the centre on a 2^-32 lu grid: the same grain reached through
+        // different unit round trips (a DEM frame's origin, metres and back) differs by an
+        // ulp, and its loads must not.
+        let anchor = sp.centre.map(|v| (v * 4_294_967_296.0).round() / 4_294_967_296.0);
+        let side = (n + 1) * (n + 1);
         // Vertex values of one face, indexed i (n + 1) + j.
-        let mut values = vec![0.0; (n + 1) * (n + 1)];
-        let mut points = vec![[0.0; 3]; (n + 1) * (n + 1)];
+        let mut values = vec![0.0; side];
+        let mut points = vec![[0.0; 3]; side];
         for face in 0..FACES.len() {
+            let unit = &mesh[face * side..(face + 1) * side];
             for i in 0..=n {
                 for j in 0..=n - i {
-                    let u = vertex(face, i, j, n);
-                    let x = u.map(|c| c * sp.radius);
-                    points[i * (n + 1) + j] = x;
-                    values[i * (n + 1) + j] = self.phi_on_sphere(sp, x) - 0.5;
+                    let k = i * (n + 1) + j;
+                    let x = unit[k].map(|c| c * sp.radius);
+                    points[k] = x;
+                    values[k] = self.phi_on_sphere(std::array::from_fn(|a| anchor[a] + x[a]), &cache.live) - 0.5;
                 }
             }
             for tri in face_triangles(n) {
@@ -198,20 +227,34 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         }
     }
 
-    /// phi at the point `x` (relative to the grain's centre) of its surface: trilinear over
-    /// the corners of its cell that are fluid or boundary solids (whose ghost phi continues
-    /// the profile; deeper solids keep stale values), weights renormalised.
-    fn phi_on_sphere(&self, sp: &Sphere, x: [f64; 3]) -> f64 {
-        // The mesh hangs from the centre on a 2^-32 lu grid: the same grain reached through
-        // different unit round trips (a DEM frame's origin, metres and back) differs by an
-        // ulp, and its loads must not.
-        let anchor = |v: f64| (v * 4_294_967_296.0).round() / 4_294_967_296.0;
-        let at: [f64; 3] = std::array::from_fn(|a| anchor(sp.centre[a]) + x[a]);
+    /// phi at the point `at` (lattice coordinates) of a grain's surface: trilinear over the
+    /// corners of its cell that are `live` (fluid or boundary solids, whose ghost phi
+    /// continues the profile; deeper solids keep stale values), weights renormalised.
+    fn phi_on_sphere(&self, at: [f64; 3], live: &[bool]) -> f64 {
+        let d = self.dims;
+        let base = at.map(f64::floor);
         let (mut acc, mut wsum) = (0.0, 0.0);
-        for (k, wt, _) in self.dims.cell_corners(at) {
-            if self.is_fluid(k) || self.map.is_boundary(k) {
+        let mut add = |k: usize, wt: f64| {
+            if live[k] {
                 acc += wt * self.phi[k].f64();
                 wsum += wt;
+            }
+        };
+        let inner = (0..3).all(|a| base[a] >= 0.0 && base[a] + 1.0 < [d.nx, d.ny, d.nz][a] as f64);
+        if inner {
+            // No corner wraps: Dims::cell_corners without its periodic index arithmetic, the
+            // same corners and weights in the same order.
+            let t: [f64; 3] = std::array::from_fn(|a| at[a] - base[a]);
+            let k0 = d.index(base[0] as usize, base[1] as usize, base[2] as usize);
+            let step = [1, d.nx, d.nx * d.ny];
+            for corner in 0..8 {
+                let o = [corner & 1, (corner >> 1) & 1, (corner >> 2) & 1];
+                let wt = (0..3).map(|a| if o[a] == 1 { t[a] } else { 1.0 - t[a] }).product();
+                add(k0 + o[0] * step[0] + o[1] * step[1] + o[2] * step[2], wt);
+            }
+        } else {
+            for (k, wt, _) in d.cell_corners(at) {
+                add(k, wt);
             }
         }
         if wsum > 0.0 {
@@ -220,6 +263,21 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             0.0
         }
     }
+}
+
+/// The unit vertices of the geodesic mesh of `n` divisions, face after face, each face's
+/// indexed i (n + 1) + j (i + j <= n; the rest unused).
+fn unit_mesh(n: usize) -> Vec<[f64; 3]> {
+    let side = (n + 1) * (n + 1);
+    let mut out = vec![[0.0; 3]; FACES.len() * side];
+    for face in 0..FACES.len() {
+        for i in 0..=n {
+            for j in 0..=n - i {
+                out[face * side + i * (n + 1) + j] = vertex(face, i, j, n);
+            }
+        }
+    }
+    out
 }
 
 fn lattice_vector(e: [i32; 3]) -> Vector3<f64> {

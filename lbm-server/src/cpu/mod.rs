@@ -88,8 +88,8 @@ pub struct Engine<T: Real, G: Stencil, H: Stencil> {
     boundary: Vec<u32>,
     /// The wetting plan of each boundary solid; None when the map or a grain has changed.
     ghosts: Option<Vec<wetting::Ghost>>,
-    /// Each grain's links for the loads; None when the map has changed.
-    load_links: Option<Vec<loads::GrainLinks>>,
+    /// What the loads keep of the solid map; None when the map has changed.
+    load_cache: Option<loads::LoadCache>,
     planes: Vec<Plane<T>>,
     g: Vec<T>,
     g2: Vec<T>,
@@ -171,7 +171,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             kin: setup.grains.clone(),
             boundary: map.boundary(),
             ghosts: None,
-            load_links: None,
+            load_cache: None,
             map,
             planes: Vec::new(),
             g: Vec::new(),
@@ -539,7 +539,7 @@ impl<T: Real, G: Stencil, H: Stencil> Solver for Engine<T, G, H> {
         // The stored bounce-back terms are those of the checkpoint's kinematics.
         self.kin = self.map.grains.clone();
         self.ghosts = None;
-        self.load_links = None;
+        self.load_cache = None;
         self.planes = (0..self.dims.nz).into_par_iter().map(|z| self.build_plane(z)).collect();
         self.refresh_ghosts();
         self.update_phi();

@@ -62,7 +62,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let rebased = self.rebase();
         if !r.is_empty() {
             self.repaint(&r, &region, saved);
-            self.load_links = None;
+            self.load_cache = None;
         }
         if rebased || !r.is_empty() {
             self.refresh_ghosts();
