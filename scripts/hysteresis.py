@@ -207,7 +207,8 @@ def main(argv):
     log(f"{a.grains} grains, D {a.d_min * 1e6:.0f}-{a.d_max * 1e6:.0f} um; confined box ~{side * 1e3:.3f} mm; "
         f"fluid grid ~{n}^3 = {nodes / 1e6:.2f} M nodes of {a.dx * 1e6:g} um, ~{gib:.2f} GiB on the device")
     log(f"path Sr -> {a.sr_min} -> {a.sr_max}, up to {a.max_points} steps of at most {a.relax_max} LBM steps: "
-        f"~{nodes * a.relax_max * a.max_points / 25e6 / 3600:.1f} h at 25 MLUPS (the CPU engine's fluid on 2 cores), "
+        f"~{nodes * a.relax_max * a.max_points / 5e6 / 3600:.1f} h at 5 M node updates/s (the CPU engine on 2 cores, "
+        "coupled, in a packed sample: docs/performance.md), "
         f"~{nodes * a.relax_max * a.max_points / 3e9 / 60:.1f} min at 3 GLUPS (a data-centre GPU), at most")
     if a.density_scale != 1 or a.inertia_scale != 1:
         log(f"warning: --density-scale {a.density_scale:g} and --inertia-scale {a.inertia_scale:g} make the grains "
