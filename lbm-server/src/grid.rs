@@ -41,11 +41,21 @@ impl Dims {
     /// trilinear weight and coordinates unwrapped next to `x`.
     pub fn cell_corners(&self, x: [f64; 3]) -> [(usize, f64, [f64; 3]); 8] {
         let base = x.map(f64::floor);
+        let len = [self.nx, self.ny, self.nz];
+        // A cell none of whose corners wraps (nearly all) takes its nodes by offset from the
+        // first, without the periodic arithmetic.
+        let first = (0..3)
+            .all(|a| base[a] >= 0.0 && base[a] + 1.0 < len[a] as f64)
+            .then(|| self.index(base[0] as usize, base[1] as usize, base[2] as usize));
         std::array::from_fn(|corner| {
             let o = [corner & 1, (corner >> 1) & 1, (corner >> 2) & 1];
             let at: [f64; 3] = std::array::from_fn(|a| base[a] + o[a] as f64);
             let w = (0..3).map(|a| if o[a] == 1 { x[a] - base[a] } else { 1.0 - (x[a] - base[a]) }).product();
-            (self.neighbour_at([0, 0, 0], at.map(|c| c as i32)), w, at)
+            let n = match first {
+                Some(k) => k + o[0] + self.nx * (o[1] + self.ny * o[2]),
+                None => self.neighbour_at([0, 0, 0], at.map(|c| c as i32)),
+            };
+            (n, w, at)
         })
     }
 
@@ -193,6 +203,29 @@ mod tests {
                 let want = d.index(wrap(x, e[0], d.nx), wrap(y, e[1], d.ny), wrap(z, e[2], d.nz));
                 assert_eq!(d.neighbour(n, e), want, "node {n} offset {e:?}");
             }
+        }
+    }
+
+    #[test]
+    fn cell_corners_are_the_periodic_images_with_trilinear_weights() {
+        // Reference: each corner's node by Euclidean remainder of its unwrapped coordinates,
+        // for cells inside the box (the offset path) and across every face (the wrapping
+        // one); the weights sum to 1 and reproduce x (trilinear interpolation of a linear
+        // function), to round-off.
+        let d = Dims::new(4, 5, 6);
+        let wrap = |c: f64, len: usize| (c as i64).rem_euclid(len as i64) as usize;
+        for x in [[1.25, 2.5, 3.75], [0.0, 0.0, 0.0], [3.5, 4.2, 5.9], [-0.3, 2.0, 1.1], [2.9, -1.5, 6.4], [1.5, 3.99, 4.999]] {
+            let mut wsum = 0.0;
+            let mut mean = [0.0; 3];
+            for (n, w, at) in d.cell_corners(x) {
+                assert_eq!(n, d.index(wrap(at[0], d.nx), wrap(at[1], d.ny), wrap(at[2], d.nz)), "x {x:?} corner {at:?}");
+                wsum += w;
+                for a in 0..3 {
+                    mean[a] += w * at[a];
+                }
+            }
+            assert!((wsum - 1.0).abs() < 1e-12, "x {x:?}: weights sum to {wsum}");
+            assert!((0..3).all(|a| (mean[a] - x[a]).abs() < 1e-12), "x {x:?}: weights give {mean:?}");
         }
     }
 }

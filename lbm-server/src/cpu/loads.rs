@@ -231,30 +231,11 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     /// corners of its cell that are `live` (fluid or boundary solids, whose ghost phi
     /// continues the profile; deeper solids keep stale values), weights renormalised.
     fn phi_on_sphere(&self, at: [f64; 3], live: &[bool]) -> f64 {
-        let d = self.dims;
-        let base = at.map(f64::floor);
         let (mut acc, mut wsum) = (0.0, 0.0);
-        let mut add = |k: usize, wt: f64| {
+        for (k, wt, _) in self.dims.cell_corners(at) {
             if live[k] {
                 acc += wt * self.phi[k].f64();
                 wsum += wt;
-            }
-        };
-        let inner = (0..3).all(|a| base[a] >= 0.0 && base[a] + 1.0 < [d.nx, d.ny, d.nz][a] as f64);
-        if inner {
-            // No corner wraps: Dims::cell_corners without its periodic index arithmetic, the
-            // same corners and weights in the same order.
-            let t: [f64; 3] = std::array::from_fn(|a| at[a] - base[a]);
-            let k0 = d.index(base[0] as usize, base[1] as usize, base[2] as usize);
-            let step = [1, d.nx, d.nx * d.ny];
-            for corner in 0..8 {
-                let o = [corner & 1, (corner >> 1) & 1, (corner >> 2) & 1];
-                let wt = (0..3).map(|a| if o[a] == 1 { t[a] } else { 1.0 - t[a] }).product();
-                add(k0 + o[0] * step[0] + o[1] * step[1] + o[2] * step[2], wt);
-            }
-        } else {
-            for (k, wt, _) in d.cell_corners(at) {
-                add(k, wt);
             }
         }
         if wsum > 0.0 {
