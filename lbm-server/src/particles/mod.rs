@@ -49,11 +49,11 @@ pub fn paint(setup: &mut Setup, spheres: &[Sphere]) {
         }
     }
     setup.grains = spheres.to_vec();
-    let stencil = crate::lattice::Lattice::new(setup.params.lattice_g).e;
+    let stencils = SealingStencils::new(&setup.params);
     let (flags, owner) = (&setup.flags, &setup.owner);
     let sealed: Vec<(usize, u32)> = (0..dims.count())
         .filter(|&k| flags[k] == FLUID)
-        .filter_map(|k| sealing_owner(dims, &stencil, owner, spheres, k, |m| flags[m] != FLUID).map(|o| (k, o)))
+        .filter_map(|k| sealing_owner(dims, &stencils, owner, spheres, k, |m| flags[m] != FLUID).map(|o| (k, o)))
         .collect();
     for (k, o) in sealed {
         setup.flags[k] = spheres[o as usize - 1].material + 1;
@@ -61,32 +61,60 @@ pub fn paint(setup: &mut Setup, spheres: &[Sphere]) {
     }
 }
 
-/// Whether node `n`, outside every grain, is a sealed pocket: no neighbour in the
-/// hydrodynamic stencil is fluid (`solid(m)` says which are solid, grains and walls alike)
-/// and at least one is a grain's. Such a node, typically at the contact of two grains, has
-/// no link to any fluid: a fluid there has no dynamics of its own, and a moving grain that
-/// uncovered one refilled it with nothing to average (phi 0 beside wetted solids), which
-/// blew up to 1e18 m/s within two steps (docs/validation.md). It is painted solid,
-/// owned by the grain whose surface is nearest among its neighbours' owners (ties: lower
-/// index). Returns that owner (grain index + 1), or None if `n` is not sealed.
+/// The neighbourhoods the sealing rule looks at: the hydrodynamic stencil and the phase
+/// field's (their union is where a sealed node's owner is looked for).
+#[derive(Clone, Debug)]
+pub struct SealingStencils {
+    pub hydro: Vec<[i32; 3]>,
+    pub phase: Vec<[i32; 3]>,
+}
+
+impl SealingStencils {
+    pub fn new(p: &crate::physics::params::LatticeParams) -> Self {
+        let moving = |k| crate::lattice::Lattice::new(k).e.into_iter().filter(|e| *e != [0, 0, 0]).collect();
+        SealingStencils { hydro: moving(p.lattice_g), phase: moving(p.lattice_h) }
+    }
+
+    /// Every offset of either stencil, each once.
+    pub fn union(&self) -> Vec<[i32; 3]> {
+        let mut u = self.hydro.clone();
+        u.extend(self.phase.iter().filter(|e| !self.hydro.contains(e)));
+        u
+    }
+}
+
+/// Whether node `n`, outside every grain, is a sealed pocket: in the hydrodynamic stencil
+/// or in the phase field's, no neighbour is fluid (`solid(m)` says which are solid, grains
+/// and walls alike), and at least one neighbour is a grain's. Such a node, typically at the
+/// contact of two grains, has no link to any fluid in one of the two lattices, so that
+/// field has no dynamics there. With no hydrodynamic link, a moving grain that uncovered
+/// one refilled it with nothing to average (phi 0 beside wetted solids), which blew up to
+/// 1e18 m/s within two steps (docs/validation.md). With hydrodynamic links but no
+/// phase-field link (a node deep in a contact's wedge, whose D3Q19 neighbours are fluid only
+/// along a diagonal), phi there is frozen while the surface-tension force on it is not: the
+/// 50-grain --medium run blew up from such a node 130 steps after an interface shift
+/// (docs/hysteresis.md). It is painted solid, owned by the grain whose surface is nearest
+/// among its neighbours' owners (ties: lower index). Returns that owner (grain index + 1),
+/// or None if `n` is not sealed.
 pub fn sealing_owner(
     dims: Dims,
-    stencil: &[[i32; 3]],
+    stencils: &SealingStencils,
     owner: &[u32],
     grains: &[Sphere],
     n: usize,
     solid: impl Fn(usize) -> bool,
 ) -> Option<u32> {
+    let open = |st: &[[i32; 3]]| st.iter().any(|&e| !solid(dims.neighbour(n, e)));
+    if open(&stencils.hydro) && open(&stencils.phase) {
+        return None;
+    }
     let c = dims.coords(n);
     let x = [c[0] as f64, c[1] as f64, c[2] as f64];
     let mut best: Option<(f64, u32)> = None;
-    for &e in stencil.iter().filter(|e| **e != [0, 0, 0]) {
+    for e in stencils.union() {
         let m = dims.neighbour(n, e);
-        if !solid(m) {
-            return None;
-        }
         let o = owner[m];
-        if o == 0 {
+        if o == 0 || !solid(m) {
             continue;
         }
         let g = &grains[o as usize - 1];
@@ -133,6 +161,47 @@ mod tests {
             let v = 4.0 / 3.0 * std::f64::consts::PI * 512.0;
             assert!((n / v - 1.0).abs() < 0.03, "centre {centre:?}: {n} nodes vs {v}");
             assert_eq!(s.owner.iter().filter(|&&o| o == 1).count() as f64, n);
+        }
+    }
+
+    #[test]
+    fn a_wedge_node_with_no_phase_field_link_is_sealed() {
+        // The pair of the --medium run's blow-up (docs/hysteresis.md), its painted centres
+        // moved by whole nodes: node (24, 24, 21) lies outside both grains, 0.07 and 0.05 lu
+        // from their surfaces, its six face neighbours inside them and one diagonal neighbour
+        // outside. With D3Q7 for phi it has no phase-field link (phi frozen there), so it
+        // is painted solid; with D3Q19 for phi as well it has a link in both and stays fluid.
+        let pair = [Sphere::new([31.73521, 28.72979, 23.12529], 9.235294, 0), Sphere::new([16.50940, 20.38935, 17.49635], 8.960784, 0)];
+        let node = [24usize, 24, 21];
+        let faces = [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]];
+        let inside = |dims: Dims, k: usize| {
+            let c = dims.coords(k).map(|v| v as f64);
+            pair.iter().any(|g| {
+                let d = min_image(dims, c, g.centre);
+                d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < g.radius * g.radius
+            })
+        };
+        for (lh, sealed) in [(LatticeKind::D3Q7, true), (LatticeKind::D3Q19, false)] {
+            let mut s = drop_setup(48, LatticeKind::D3Q19, lh);
+            let dims = s.dims;
+            let n = dims.index(node[0], node[1], node[2]);
+            // The geometry must make the wedge, or the test checks nothing.
+            assert!(!inside(dims, n));
+            assert!(faces.iter().all(|&e| inside(dims, dims.neighbour(n, e))));
+            let e19 = crate::lattice::Lattice::new(LatticeKind::D3Q19).e;
+            assert_eq!(e19.iter().filter(|&&e| e != [0, 0, 0] && !inside(dims, dims.neighbour(n, e))).count(), 1);
+            paint(&mut s, &pair);
+            assert_eq!(s.flags[n] != FLUID, sealed, "phi on {lh:?}");
+            if sealed {
+                assert!(s.owner[n] == 1 || s.owner[n] == 2);
+            }
+            // No fluid node is left without a fluid neighbour in either stencil.
+            let st = SealingStencils::new(&s.params);
+            for k in (0..dims.count()).filter(|&k| s.flags[k] == FLUID) {
+                for e in [&st.hydro, &st.phase] {
+                    assert!(e.iter().any(|&d| s.flags[dims.neighbour(k, d)] == FLUID), "fluid node {:?} has no link", dims.coords(k));
+                }
+            }
         }
     }
 

@@ -8,7 +8,7 @@
 //! integration visit) are kept per grain, so the GPU rewrites only the segments of grains
 //! that changed.
 
-use super::{min_image, sealing_owner, Sphere};
+use super::{min_image, sealing_owner, SealingStencils, Sphere};
 use crate::grid::{Dims, Flag, Setup, FLUID};
 use crate::lattice::Lattice;
 
@@ -25,6 +25,7 @@ pub const MAX_REPAINT_STEP: f64 = 1.0;
 pub struct SolidMap {
     pub dims: Dims,
     stencil: Vec<[i32; 3]>,
+    sealing: SealingStencils,
     pub flags: Vec<Flag>,
     /// Owning grain index + 1 per node (0: fluid, wall or mask).
     pub owner: Vec<u32>,
@@ -87,6 +88,7 @@ impl SolidMap {
         let mut m = SolidMap {
             dims: setup.dims,
             stencil,
+            sealing: SealingStencils::new(&setup.params),
             flags: setup.flags.clone(),
             owner: setup.owner.clone(),
             grains: setup.grains.clone(),
@@ -149,10 +151,11 @@ impl SolidMap {
         // Whether a node is sealed depends only on the node and its neighbours: only the
         // nodes that changed between fluid and solid, and their neighbours, can change.
         let mut candidates: Vec<usize> = Vec::new();
+        let near = self.sealing.union();
         for n in remap.covered.iter().copied().chain(remap.uncovered.iter().map(|&(n, _)| n)) {
             let n = n as usize;
             candidates.push(n);
-            candidates.extend(self.stencil.iter().map(|&e| self.dims.neighbour(n, e)));
+            candidates.extend(near.iter().map(|&e| self.dims.neighbour(n, e)));
         }
         if candidates.is_empty() {
             return;
@@ -167,7 +170,7 @@ impl SolidMap {
                 continue;
             }
             let was_solid = self.flags[n] != FLUID;
-            let o = sealing_owner(self.dims, &self.stencil, &self.owner, &painted, n, |m| self.painted_solid(m));
+            let o = sealing_owner(self.dims, &self.sealing, &self.owner, &painted, n, |m| self.painted_solid(m));
             if o != if was_solid { Some(self.owner[n]) } else { None } {
                 changes.push((n, was_solid, o));
             }
@@ -368,7 +371,11 @@ mod tests {
     use crate::particles::paint;
 
     fn fresh(grains: &[Sphere]) -> SolidMap {
-        let mut s = drop_setup(32, LatticeKind::D3Q19, LatticeKind::D3Q7);
+        fresh_in(32, grains)
+    }
+
+    fn fresh_in(n: usize, grains: &[Sphere]) -> SolidMap {
+        let mut s = drop_setup(n, LatticeKind::D3Q19, LatticeKind::D3Q7);
         paint(&mut s, grains);
         SolidMap::new(&s)
     }
@@ -405,21 +412,12 @@ mod tests {
         (0..m.flags.len()).filter(|&n| m.flags[n] != FLUID && !grains.iter().any(|g| m.inside(g, n))).count()
     }
 
-    #[test]
-    fn sealed_pockets_follow_moving_grains_as_a_fresh_paint() {
-        // Reference: painting from scratch at the painted centres, where a fluid node with
-        // no fluid neighbour in the stencil is solid. The pair is the one that blew up the
-        // deep-drying run (docs/validation.md): grains of 4.34 and 4.25 lu whose contact
-        // falls within 0.003 lu of node (16, 16, 16), on a line of centres that no lattice
-        // direction is normal to, so that all 18 neighbours of that node are solid (only
-        // within +-0.005 lu of that separation). They approach along the line in repaints of
-        // 0.12 lu from 0.36 lu apart to 0.36 lu of overlap and part again: the node is
-        // sealed on the way in (a fluid node covered), on the way out (a node a grain
-        // leaves stays solid) and opened after (uncovered). At every step the repainted map
-        // must have the solids of the fresh paint, and no fluid node may lack a fluid
-        // neighbour.
-        let a0 = Sphere::new([19.5816, 16.5582, 13.6097], 4.3387, 0);
-        let b0 = Sphere::new([12.4125, 15.2419, 18.1488], 4.2484, 1);
+    /// Move the pair (a0, b0) in a box of n^3 along its line of centres by each change of
+    /// separation in `path` (lu, negative for overlap; the first is painted fresh) and check
+    /// that every repainted map has the solids and boundary of a fresh paint at the same
+    /// centres and that no fluid node lacks a fluid neighbour in either stencil; `check`
+    /// then sees each repaint (its number, the separation change, the map, the grains).
+    fn follow(n: usize, a0: Sphere, b0: Sphere, path: &[f64], mut check: impl FnMut(usize, f64, &SolidMap, &[Sphere; 2])) {
         let len = dist(std::array::from_fn(|k| a0.centre[k] - b0.centre[k]));
         let unit: Vec<f64> = (0..3).map(|k| (a0.centre[k] - b0.centre[k]) / len).collect();
         let place = |apart: f64| {
@@ -430,14 +428,12 @@ mod tests {
             }
             [a, b]
         };
-        let path = [0.36, 0.24, 0.12, 0.0, -0.12, -0.24, -0.36, -0.24, -0.12, 0.0, 0.12, 0.24, 0.36];
-        let mut map = fresh(&place(path[0]));
-        let node = map.dims.index(16, 16, 16);
+        let mut map = fresh_in(n, &place(path[0]));
         for (k, &apart) in path.iter().enumerate().skip(1) {
             let grains = place(apart);
             map.update(&grains, REPAINT_TOLERANCE).expect("update");
             assert_eq!(map.painted(), grains.iter().map(|g| g.centre).collect::<Vec<_>>(), "repaint {k}: not repainted");
-            let want = fresh(&grains);
+            let want = fresh_in(n, &grains);
             let differ: Vec<usize> = (0..map.flags.len()).filter(|&n| (map.flags[n] == FLUID) != (want.flags[n] == FLUID)).collect();
             assert!(
                 differ.is_empty(),
@@ -448,15 +444,53 @@ mod tests {
             assert_eq!(map.boundary().len(), want.boundary().len(), "repaint {k}");
             for n in 0..map.flags.len() {
                 if map.flags[n] == FLUID {
-                    let open = map.stencil.iter().filter(|e| **e != [0, 0, 0]).any(|&e| map.flags[map.dims.neighbour(n, e)] == FLUID);
-                    assert!(open, "repaint {k}: fluid node {:?} has no fluid neighbour", map.dims.coords(n));
+                    for st in [&map.sealing.hydro, &map.sealing.phase] {
+                        let open = st.iter().any(|&e| map.flags[map.dims.neighbour(n, e)] == FLUID);
+                        assert!(open, "repaint {k}: fluid node {:?} has no fluid neighbour", map.dims.coords(n));
+                    }
                 }
             }
+            check(k, apart, &map, &grains);
+        }
+    }
+
+    #[test]
+    fn sealed_pockets_follow_moving_grains_as_a_fresh_paint() {
+        // Reference: painting from scratch at the painted centres, where a fluid node with
+        // no fluid neighbour in the hydrodynamic or the phase-field stencil is solid. The
+        // pair is the one that blew up the deep-drying run (docs/validation.md): grains of
+        // 4.34 and 4.25 lu whose contact falls within 0.003 lu of node (16, 16, 16), on a
+        // line of centres that no lattice direction is normal to, so that all 18 neighbours
+        // of that node are solid (only within +-0.005 lu of that separation). They approach
+        // along the line in repaints of 0.12 lu from 0.36 lu apart to 0.36 lu of overlap
+        // and part again: the node is sealed on the way in (a fluid node covered), on the
+        // way out (a node a grain leaves stays solid) and opened after (uncovered).
+        let a0 = Sphere::new([19.5816, 16.5582, 13.6097], 4.3387, 0);
+        let b0 = Sphere::new([12.4125, 15.2419, 18.1488], 4.2484, 1);
+        let path = [0.36, 0.24, 0.12, 0.0, -0.12, -0.24, -0.36, -0.24, -0.12, 0.0, 0.12, 0.24, 0.36];
+        follow(32, a0, b0, &path, |k, apart, map, grains| {
             // The path must make the pocket, or the test checks nothing.
+            let node = map.dims.index(16, 16, 16);
             let sealed_here = map.flags[node] != FLUID && !grains.iter().any(|g| map.inside(g, node));
             assert_eq!(sealed_here, apart == 0.0, "repaint {k} (apart {apart}): node (16, 16, 16) sealed {sealed_here}");
-            assert_eq!(sealed(&map, &grains), usize::from(apart == 0.0), "repaint {k}");
-        }
+            assert_eq!(sealed(map, grains), usize::from(apart == 0.0), "repaint {k}");
+        });
+    }
+
+    #[test]
+    fn wedge_nodes_with_no_phase_field_link_follow_moving_grains_as_a_fresh_paint() {
+        // The pair of the --medium blow-up (particles::tests), 0.044 lu apart at the start,
+        // approaching in repaints of 0.12 lu to 0.56 lu of overlap and parting again. Its
+        // contact wedge holds nodes with D3Q19 links but no D3Q7 link: they are sealed and
+        // opened as the wedge moves, and every repaint must agree with a fresh paint.
+        let a0 = Sphere::new([31.73521, 28.72979, 23.12529], 9.235294, 0);
+        let b0 = Sphere::new([16.50940, 20.38935, 17.49635], 8.960784, 1);
+        let path: Vec<f64> = (0..=5).chain((0..5).rev()).map(|k| 0.044 - 0.12 * k as f64).collect();
+        let mut counts = Vec::new();
+        follow(48, a0, b0, &path, |_, _, map, grains| counts.push(sealed(map, grains)));
+        // The path must seal wedge nodes and change them, or the test checks nothing.
+        assert!(counts.iter().any(|&c| c > 0), "no sealed node on the path: {counts:?}");
+        assert!(counts.windows(2).any(|w| w[0] != w[1]), "the sealed nodes never change: {counts:?}");
     }
 
     #[test]
