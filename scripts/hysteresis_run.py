@@ -172,7 +172,7 @@ COLUMNS = ["point", "phase", "saturation", "saturation_domain", "suction_kpa", "
            "p_total_kpa", "p_cont_kpa", "porosity", "clusters", "bubbles", "largest_cluster_share", "unresolved_share",
            "dxi_lu", "relax_steps", "converged", "interface_speed_lu", "max_speed_lu", "unbalanced",
            "water_change_rel", "lbm_steps", "dem_iterations", "wall_s", "suction_drift_kpa", "suction_lag_kpa",
-           "pressure_spread_kpa", "saturation_sharp"]
+           "pressure_spread_kpa", "saturation_sharp", "bubble_volume_m3", "bubble_air_share", "cluster_median_share"]
 
 
 TRACE_COLUMNS = ["point", "phase", "lbm_step", "relax_steps", "saturation", "suction_kpa", "pressure_spread_kpa",
@@ -190,6 +190,22 @@ def remaining_change(values):
         return math.nan
     q = d2 / d1
     return d2 * q / (1 - q)
+
+
+def components(path, step):
+    """The water clusters and air components of the analysis at LBM ``step`` from the
+    server's components.csv (docs/hysteresis.md): counted cluster volumes (m^3, largest
+    first), the bubbles' total volume (counted air components after the main air body, m^3),
+    and the air's total volume. Empty lists and NaN when the file has no such rows."""
+    water, air = [], []
+    if os.path.exists(path):
+        with open(path, newline="") as f:
+            for r in csv.DictReader(f):
+                if int(r["step"]) == step and r["counted"] == "1":
+                    (water if r["kind"] == "water" else air).append((int(r["rank"]), float(r["volume_m3"])))
+    water = [v for _, v in sorted(water)]
+    air = [v for _, v in sorted(air)]
+    return {"clusters": water, "bubble_volume": sum(air[1:]) if air else math.nan, "air_volume": sum(air) if air else math.nan}
 
 
 def set_aside(path):
@@ -334,12 +350,16 @@ class Run:
         self.sr = sr
         kpa = lambda x: x / 1000.0  # noqa: E731
         phase = self.phase
+        parts = components(os.path.join(self.opts.out, "components.csv"), analysis["step"])
+        cl = parts["clusters"]
+        median = sorted(cl)[len(cl) // 2] / sum(cl) if cl else math.nan
+        bubble_share = parts["bubble_volume"] / parts["air_volume"] if parts["air_volume"] > 0 else math.nan
         row = [self.points, phase, sr, analysis["saturation"], kpa(analysis["suction"]), kpa(st["p_cap"]),
                kpa(st["p_cap_grain"]), kpa(-st["p"]), kpa(-st["p_cont"]), self.sample.porosity(), analysis["clusters"], analysis["bubbles"],
                analysis["largest_cluster_share"], analysis["unresolved_share"], dxi, r["steps"], int(r["converged"]),
                r["interface_speed"], r["flow_speed"], r["unbalanced"], info["water_change_rel"], info["lbm_steps_total"], self.O.iter,
                time.time() - self.started, kpa(r["drift"]), kpa(r["lag"]), kpa(analysis["pressure_spread"]),
-               self.saturation(analysis["water_volume_sharp"])]
+               self.saturation(analysis["water_volume_sharp"]), parts["bubble_volume"], bubble_share, median]
         self.rows.append(row)
         self.csv.writerow(row)
         self.csv_file.flush()

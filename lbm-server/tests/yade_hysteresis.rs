@@ -287,8 +287,22 @@ fn a_slice_of_the_medium_preset_is_physical() {
         assert!((a - b).abs() <= 0.05 + 0.05 * a.abs().max(b.abs()), "point {}: p_cap {a} vs {b} kPa", r["point"]);
         let por = num(r, "porosity");
         assert!(por > 0.3 && por < 0.6, "point {}: porosity {por}", r["point"]);
+        // One cluster holds at least the median's share; the bubbles hold part of the air.
+        let median = num(r, "cluster_median_share");
+        assert!(median > 0.0 && median <= 1.0 + 1e-9, "point {}: cluster_median_share {median}", r["point"]);
+        let bubbles = num(r, "bubble_air_share");
+        assert!((0.0..1.0).contains(&bubbles), "point {}: bubble_air_share {bubbles}", r["point"]);
     }
-    for f in ["fig3_suction.png", "fig4_pcap.png", "fig5_topology.png", "relax.csv"] {
+    // components.csv: the counted components of the last point's analysis are its clusters
+    // and (after the main air body) its bubbles.
+    let comps = rows(&dir.path().join("components.csv"));
+    let steps: std::collections::BTreeSet<u64> = comps.iter().map(|c| c["step"].parse().expect("step")).collect();
+    assert!(steps.len() >= 2, "components.csv has {} analyses", steps.len());
+    let last = *steps.last().expect("a step");
+    let counted = |kind: &str| comps.iter().filter(|c| c["step"] == last.to_string() && c["kind"] == kind && c["counted"] == "1").count();
+    assert_eq!(counted("water") as f64, num(&rs[1], "clusters"), "the last analysis's clusters");
+    assert_eq!((counted("air").max(1) - 1) as f64, num(&rs[1], "bubbles"), "the last analysis's bubbles");
+    for f in ["fig3_suction.png", "fig4_pcap.png", "fig5_topology.png", "fig6_sizes.png", "relax.csv"] {
         let m = std::fs::metadata(dir.path().join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         assert!(m.len() > 100, "{f} is nearly empty");
     }

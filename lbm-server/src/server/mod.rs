@@ -19,6 +19,7 @@ mod plausible;
 pub mod session;
 
 use crate::backend::Backend;
+use crate::output::components::ComponentsCsv;
 use crate::output::grains::GrainsCsv;
 use crate::output::history::History;
 use crate::output::si::SiDiagnostics;
@@ -202,6 +203,9 @@ fn step(
     let analysed = h.flags & FLAG_ANALYSIS != 0;
     if analysed {
         s.analyse().map_err(|e| format!("analysing the water at LBM step {target}: {e:#}"))?;
+        if let Some(a) = &s.analysis {
+            out.record_components(target, &s.scene.units, &a.state)?;
+        }
     }
     s.sequence = h.sequence;
     let mut reply = s.reply(h.sequence, n, fresh);
@@ -211,11 +215,12 @@ fn step(
 }
 
 /// history.csv and grains.csv of a session with an output folder, one row per fresh set of
-/// diagnostics.
+/// diagnostics, and components.csv, the rows of each water analysis.
 struct Outputs {
     dir: Option<PathBuf>,
     history: Option<History>,
     grains: Option<GrainsCsv>,
+    components: Option<ComponentsCsv>,
     started: Instant,
 }
 
@@ -223,18 +228,29 @@ impl Outputs {
     /// Open the CSVs in `dir`; a session resumed at step `resumed_at` keeps their rows up to
     /// that step and adds to them.
     fn open(dir: Option<PathBuf>, with_grains: bool, resumed_at: Option<u64>) -> Result<Outputs, Refusal> {
-        let mut o = Outputs { dir: dir.clone(), history: None, grains: None, started: Instant::now() };
+        let mut o = Outputs { dir: dir.clone(), history: None, grains: None, components: None, started: Instant::now() };
         if let Some(d) = dir {
             std::fs::create_dir_all(&d).map_err(|e| format!("cannot create the output folder {}: {e}", d.display()))?;
             let cannot = |p: &std::path::Path, e: std::io::Error| format!("cannot write {}: {e}", p.display());
             let p = d.join("history.csv");
             o.history = Some(History::open(&p, resumed_at).map_err(|e| cannot(&p, e))?);
+            let p = d.join("components.csv");
+            o.components = Some(ComponentsCsv::open(&p, resumed_at).map_err(|e| cannot(&p, e))?);
             if with_grains {
                 let p = d.join("grains.csv");
                 o.grains = Some(GrainsCsv::open(&p, resumed_at).map_err(|e| cannot(&p, e))?);
             }
         }
         Ok(o)
+    }
+
+    /// The components of the analysis at `step`.
+    fn record_components(&mut self, step: u64, units: &crate::units::Units, w: &crate::analysis::water::WaterState) -> Result<(), Refusal> {
+        if let Some(c) = self.components.as_mut() {
+            let p = c.path().to_path_buf();
+            c.append(step, units, w).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        }
+        Ok(())
     }
 
     fn record(
