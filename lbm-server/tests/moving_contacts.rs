@@ -13,12 +13,17 @@
 //! separation and then 0.12 lu apart, 150 steps at each. Asserted: every field stays finite,
 //! no fluid node is faster than 0.05 lu/step (the bridge's own currents are ~1e-3), and the
 //! conserved water (books of covered and uncovered nodes included) holds to 1e-3.
+//!
+//! And air in a sub-lattice gap between two wetted grains, the state that stopped the
+//! 50-grain --medium run at its last drying shift: it must stay at rest.
 
 mod common;
 
 use common::*;
+use lbm_server::grid::Setup;
 use lbm_server::grid::{Dims, FLUID};
 use lbm_server::particles::{paint, Sphere};
+use lbm_server::physics::params::{Collision, ViscosityBlend};
 
 fn pair(apart: f64) -> [Sphere; 2] {
     let mut a = Sphere::new([19.5816, 16.5582, 13.6097], 4.3387, 0);
@@ -63,4 +68,39 @@ fn grains_passing_through_a_sealed_contact_stay_finite() {
             assert_ne!(f.flags[node], FLUID, "the sealed node must stay solid");
         }
     }
+}
+
+/// Two grains of R = 9 lu, 1.2 lu apart along x, off the lattice's symmetry lines, in air
+/// holding the residue of water a drying sample leaves (phi = 0.01), theta 25 deg, the
+/// --medium run's fluid (tau 0.6 / 0.6125, density ratio 833, sigma 2.25e-3, TRT, inverse
+/// tau). Nothing drives a flow: the only currents are the spurious ones of the relaxing
+/// residue (~3e-3 lu/step, measured at gaps of 0.5-3 lu alike). The explicit viscous force
+/// taken at nodes with links into the grains fed a period-2 oscillation of the gap's nodes
+/// (velocity flipping sign every step) that reached 0.09-0.12 lu/step within 300 steps at
+/// gaps of 0.5-1.2 lu, and stopped the --medium run at Mach 0.3 (docs/model.md, "The
+/// viscous force at solids"). Asserted: after 400 steps no fluid node is faster than
+/// 0.01 lu/step and every field is finite.
+#[test]
+fn air_in_a_sub_lattice_gap_between_wetted_grains_stays_at_rest() {
+    let dims = Dims::new(48, 28, 28);
+    let mut p = params(833.0);
+    p.collision = Collision::Trt;
+    p.blend = ViscosityBlend::InverseTau;
+    p.tau_l = 0.6;
+    p.tau_g = 0.6125;
+    p.sigma = 2.25e-3;
+    p.contact_angles = vec![25f64.to_radians()];
+    let (r, gap) = (9.0, 1.2);
+    let a = Sphere::new([24.17 - r - gap / 2.0, 13.77, 14.31], r, 0);
+    let b = Sphere::new([24.17 + r + gap / 2.0, 14.07, 14.11], r, 0);
+    let mut setup = Setup::new(dims, p, vec![0.01; dims.count()]);
+    paint(&mut setup, &[a, b]);
+    let mut s = solver(&setup);
+    s.advance(400).expect("advance");
+    let f = s.fields().expect("fields");
+    let d = s.diagnostics().expect("diagnostics");
+    let speed = max_speed(&f);
+    println!("gap {gap} lu between R = {r} grains: max speed {speed:.2e} lu/step after 400 steps");
+    assert_eq!(d.nonfinite, 0, "non-finite nodes");
+    assert!(speed < 0.01, "max speed {speed} lu/step: the gap's air is not at rest");
 }

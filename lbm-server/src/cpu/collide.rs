@@ -75,6 +75,10 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(
 
     // phi, and its isotropic gradient and Laplacian on the G stencil.
     gradient::<T, G>(v, sc.halo[..].try_into().expect("halo scratch"), len);
+    v.open[..len].fill(one);
+    for l in &glinks[sp.g_links()] {
+        v.open[l.r as usize - r0] = T::default();
+    }
     // Everything else a node computes from its own moments: density, rates, forces,
     // velocity, the Allen-Cahn normal.
     match c.blend {
@@ -258,7 +262,13 @@ fn h_pair<T: Real, H: Stencil>(
 /// Chemical potential and surface tension: paper eqs. 5-6. Viscous force
 /// F_mu = -((tau - 1/2)/tau) (sum_i e e g_neq) . grad rho, the non-equilibrium second
 /// moment taken at the velocity u0 without F_mu (explicit, local); the equilibrium's is
-/// p* cs2 I + u0 u0 by the fourth-order isotropy of G (`stencil::tests`).
+/// p* cs2 I + u0 u0 by the fourth-order isotropy of G (`stencil::tests`). It is left out
+/// at nodes with a link into a solid (`Vars::open`): there a bounced population stands in
+/// for the one the solid would have sent, so the second moment carries a part linear in
+/// the node's own momentum instead of the viscous stress, and in air beside a wetted grain
+/// (rho ~ 0.01, grad rho from the wetting ghosts) that feedback grows a period-2
+/// oscillation between two grain surfaces until the Mach guard stops the run
+/// (docs/model.md, "Viscous force at walls").
 #[inline(never)]
 fn node_fields<T: Real, G: Stencil>(v: &mut Vars<T>, c: &Coeffs<T>, len: usize, tau_of: impl Fn(T) -> T) {
     let t = T::of;
@@ -283,7 +293,7 @@ fn node_fields<T: Real, G: Stencil>(v: &mut Vars<T>, c: &Coeffs<T>, len: usize, 
         let d = ps * pc;
         let (pxx, pyy, pzz) = (v.pxx[x] - (d + ux * ux), v.pyy[x] - (d + uy * uy), v.pzz[x] - (d + uz * uz));
         let (pxy, pxz, pyz) = (v.pxy[x] - ux * uy, v.pxz[x] - ux * uz, v.pyz[x] - uy * uz);
-        let k = -(tau - half) / tau * c.drho;
+        let k = -(tau - half) / tau * c.drho * v.open[x];
         fx += k * (pxx * gx + pxy * gy + pxz * gz);
         fy += k * (pxy * gx + pyy * gy + pyz * gz);
         fz += k * (pxz * gx + pyz * gy + pzz * gz);

@@ -161,6 +161,9 @@ pub(super) struct Vars<T> {
     pub ny: [T; CHUNK],
     pub nz: [T; CHUNK],
     pub lam: [T; CHUNK],
+    /// 1 where the node has no hydrodynamic link into a solid, 0 where it has one: the
+    /// viscous force is taken only where the first (collide::node_fields says why).
+    pub open: [T; CHUNK],
 }
 
 /// Per-thread work arrays.
@@ -211,6 +214,7 @@ impl<T: Real> Default for Scratch<T> {
                 ny: z,
                 nz: z,
                 lam: z,
+                open: z,
             }),
             hsum: vec![T::Pop::default(); CHUNK],
             moved: vec![T::Pop::default(); CHUNK],
