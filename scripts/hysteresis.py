@@ -1,7 +1,7 @@
 """Drying and wetting of a confined granular sample: the soil-water hysteresis of the paper.
 
     yade scripts/hysteresis.py [options]          # small default sample, minutes on 2 cores
-    yade scripts/hysteresis.py --medium           # the paper's resolution and path with a bulk: drying ~1.4 h on 2 cores
+    yade scripts/hysteresis.py --medium           # the paper's resolution and path with a bulk: ~2.3 h on 2 cores
     yade scripts/hysteresis.py --paper            # the paper's setup (3,750 grains, 350^3-class grid)
     yade scripts/hysteresis.py --help             # every option, with its default
 
@@ -59,7 +59,7 @@ def options(argv):
     preset = p.add_mutually_exclusive_group()
     preset.add_argument("--paper", action="store_true", help="the paper's setup: " + json.dumps(PAPER))
     preset.add_argument("--medium", action="store_true",
-                        help="the paper's resolution and path with a bulk (its drying branch: ~1.4 h on 2 cores): " + json.dumps(MEDIUM))
+                        help="the paper's resolution and path with a bulk (the loop: ~2.3 h on 2 cores, 1.4 h of it drying): " + json.dumps(MEDIUM))
     g = p.add_argument_group("sample (paper Table 1)")
     g.add_argument("--grains", type=int, default=30, help="number of grains (paper: 3750)")
     g.add_argument("--d-min", type=float, default=80e-6, help="smallest diameter (m)")
