@@ -75,10 +75,11 @@ fn grains_passing_through_a_sealed_contact_stay_finite() {
 /// --medium run's fluid (tau 0.6 / 0.6125, density ratio 833, sigma 2.25e-3, TRT, inverse
 /// tau). Nothing drives a flow: the only currents are the spurious ones of the relaxing
 /// residue (~3e-3 lu/step, measured at gaps of 0.5-3 lu alike). The explicit viscous force
-/// taken at nodes with links into the grains fed a period-2 oscillation of the gap's nodes
-/// (velocity flipping sign every step) that reached 0.09-0.12 lu/step within 300 steps at
-/// gaps of 0.5-1.2 lu, and stopped the --medium run at Mach 0.3 (docs/model.md, "The
-/// viscous force at solids"). Asserted: after 400 steps no fluid node is faster than
+/// taken at air nodes with links into the grains fed a period-2 oscillation of the gap's
+/// nodes (velocity flipping sign every step) that reached 0.09-0.12 lu/step within 300
+/// steps at gaps of 0.5-1.2 lu (0.117 here, with F_mu left out only at pinched nodes too),
+/// and stopped the --medium run at Mach 0.3 (docs/model.md, "The viscous force at
+/// solids"). Asserted: after 400 steps no fluid node is faster than
 /// 0.01 lu/step and every field is finite.
 #[test]
 fn air_in_a_sub_lattice_gap_between_wetted_grains_stays_at_rest() {

@@ -75,9 +75,13 @@ pub fn collide<T: Real, G: Stencil, H: Stencil>(
 
     // phi, and its isotropic gradient and Laplacian on the G stencil.
     gradient::<T, G>(v, sc.halo[..].try_into().expect("halo scratch"), len);
+    // The viscous force is left out on the air side of nodes with a link (node_fields).
     v.open[..len].fill(one);
     for l in &glinks[sp.g_links()] {
-        v.open[l.r as usize - r0] = T::default();
+        let x = l.r as usize - r0;
+        if v.phi[x] < half {
+            v.open[x] = T::default();
+        }
     }
     // Everything else a node computes from its own moments: density, rates, forces,
     // velocity, the Allen-Cahn normal.
@@ -263,12 +267,13 @@ fn h_pair<T: Real, H: Stencil>(
 /// F_mu = -((tau - 1/2)/tau) (sum_i e e g_neq) . grad rho, the non-equilibrium second
 /// moment taken at the velocity u0 without F_mu (explicit, local); the equilibrium's is
 /// p* cs2 I + u0 u0 by the fourth-order isotropy of G (`stencil::tests`). It is left out
-/// at nodes with a link into a solid (`Vars::open`): there a bounced population stands in
-/// for the one the solid would have sent, so the second moment carries a part linear in
-/// the node's own momentum instead of the viscous stress, and in air beside a wetted grain
-/// (rho ~ 0.01, grad rho from the wetting ghosts) that feedback grows a period-2
-/// oscillation between two grain surfaces until the Mach guard stops the run
-/// (docs/model.md, "Viscous force at walls").
+/// at air-side nodes (phi < 1/2) with a link into a solid (`Vars::open`): the bounced
+/// population makes the second moment there carry a part linear in the node's own momentum
+/// instead of the viscous stress, and times grad rho / rho (large in air beside a wetted
+/// grain: rho ~ 0.01, grad rho from the wetting ghosts) that feedback grows a period-2
+/// oscillation between two grain surfaces until the Mach guard stops the run; on the water
+/// side rho ~ 1 keeps its gain 100-1000 times smaller (docs/model.md, "The viscous force at
+/// solids").
 #[inline(never)]
 fn node_fields<T: Real, G: Stencil>(v: &mut Vars<T>, c: &Coeffs<T>, len: usize, tau_of: impl Fn(T) -> T) {
     let t = T::of;

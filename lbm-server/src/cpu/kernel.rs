@@ -161,8 +161,8 @@ pub(super) struct Vars<T> {
     pub ny: [T; CHUNK],
     pub nz: [T; CHUNK],
     pub lam: [T; CHUNK],
-    /// 1 where the node has no hydrodynamic link into a solid, 0 where it has one: the
-    /// viscous force is taken only where the first (collide::node_fields says why).
+    /// 0 at an air-side node (phi < 1/2) with a link into a solid, else 1: the viscous
+    /// force is taken only where it is 1 (collide::node_fields says why).
     pub open: [T; CHUNK],
 }
 

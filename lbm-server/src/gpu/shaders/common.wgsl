@@ -183,9 +183,9 @@ fn macros(n: u32, g: ptr<function, array<f32, QG>>, nbr: ptr<function, array<u32
     let phic = phi[n];
     var grad = vec3<f32>(0.0);
     var lap = 0.0;
-    var nowall = 1.0;
+    var nowall = 1.0; // 0 on the air side of a node with a link
     for (var i = 1u; i < QG; i++) {
-        if (!is_fluid((*nbr)[i])) {
+        if (!is_fluid((*nbr)[i]) && phic < 0.5) {
             nowall = 0.0;
         }
         let ph = phi[(*nbr)[i]];
@@ -207,9 +207,9 @@ fn macros(n: u32, g: ptr<function, array<f32, QG>>, nbr: ptr<function, array<u32
     var force = mu * grad - pstar * CS2G * drho * grad + rho * ACCEL + FDEN;
     let tau = tau_of(phic);
     let u0 = j + force * (0.5 / rho);
-    // Viscous force from the non-equilibrium second moment (explicit, local), left out at
-    // nodes with a link into a solid, where bounce-back makes that moment carry the node's
-    // own momentum (cpu/collide.rs node_fields).
+    // Viscous force from the non-equilibrium second moment (explicit, local), left out on
+    // the air side of nodes with a link into a solid, where bounce-back makes that moment
+    // carry the node's own momentum (cpu/collide.rs node_fields).
     var pd = vec3<f32>(0.0); // xx, yy, zz
     var po = vec3<f32>(0.0); // xy, xz, yz
     for (var i = 0u; i < QG; i++) {
