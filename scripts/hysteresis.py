@@ -59,7 +59,8 @@ def options(argv):
     preset = p.add_mutually_exclusive_group()
     preset.add_argument("--paper", action="store_true", help="the paper's setup: " + json.dumps(PAPER))
     preset.add_argument("--medium", action="store_true",
-                        help="the paper's resolution and path with a bulk (the loop: ~2.3 h on 2 cores, 1.4 h of it drying): " + json.dumps(MEDIUM))
+                        help="the paper's resolution and path with a bulk (the loop: ~2.3 h on 2 cores, 1.4 h of it drying): "
+                        + json.dumps(MEDIUM))
     g = p.add_argument_group("sample (paper Table 1)")
     g.add_argument("--grains", type=int, default=30, help="number of grains (paper: 3750)")
     g.add_argument("--d-min", type=float, default=80e-6, help="smallest diameter (m)")
