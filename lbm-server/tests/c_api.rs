@@ -141,7 +141,9 @@ fn c_example_with_free_grains_is_pulled_together_by_equal_and_opposite_forces() 
     // The water books overcount for moving wet grains (docs/validation.md section 7), as in
     // scripts/capillary_pair.py.
     let ex = example(&format!("{SCENE}\n[guards]\nmax_mass_drift = 10\n"));
-    let o = ex.run(&["--iterations", "600", "--substeps", "20", "--gap", "10e-6"]);
+    // 10 DEM steps per exchange: the rattle below moves a grain by up to ~1 lu in 20 (the
+    // server refuses more than 1 lu between repaints).
+    let o = ex.run(&["--iterations", "600", "--substeps", "10", "--gap", "10e-6"]);
     assert!(o.status.success(), "pair failed: {}", stderr(&o));
     let rows = ex.rows();
     let gap0 = rows[0]["gap_m"];
@@ -149,6 +151,8 @@ fn c_example_with_free_grains_is_pulled_together_by_equal_and_opposite_forces() 
     // pair at gaps of 0-6.5 um (2 um on average) while the bridge holds it: a pair let go
     // would drift back past its starting gap.
     let closest = rows.iter().map(|r| r["gap_m"]).fold(f64::INFINITY, f64::min);
+    let step = rows.windows(2).map(|w| (w[1]["gap_m"] - w[0]["gap_m"]).abs()).fold(0.0, f64::max);
+    println!("{} exchanges: closest gap {closest:.2e} m, largest change of the gap in one exchange {step:.2e} m", rows.len());
     assert!(closest < 0.2 * gap0, "closest gap {closest:e} m from {gap0:e} m: not pulled together");
     assert!(rows[5..].iter().all(|r| r["gap_m"] < 0.8 * gap0), "the bridge lets the pair go");
     let late = &rows[rows.len() / 2..];
