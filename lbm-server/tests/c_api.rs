@@ -141,15 +141,16 @@ fn c_example_with_free_grains_is_pulled_together_by_equal_and_opposite_forces() 
     // The water books overcount for moving wet grains (docs/validation.md section 7), as in
     // scripts/capillary_pair.py.
     let ex = example(&format!("{SCENE}\n[guards]\nmax_mass_drift = 10\n"));
-    // 10 DEM steps per exchange: the rattle below moves a grain by up to ~1 lu in 20 (the
-    // server refuses more than 1 lu between repaints).
+    // 10 DEM steps per exchange: at 20 the rattle below moved a grain 1.109 lu between two
+    // repaints, and the server refuses more than 1 lu.
     let o = ex.run(&["--iterations", "600", "--substeps", "10", "--gap", "10e-6"]);
     assert!(o.status.success(), "pair failed: {}", stderr(&o));
     let rows = ex.rows();
     let gap0 = rows[0]["gap_m"];
-    // Measured: contact within 40 iterations, then the undamped contact spring rattles the
-    // pair at gaps of 0-6.5 um (2 um on average) while the bridge holds it: a pair let go
-    // would drift back past its starting gap.
+    // Measured (at 20 DEM steps per exchange; at 10 the closest gap is -0.8 um and the gap
+    // changes by at most 3 um in one exchange): contact within 40 iterations, then the
+    // undamped contact spring rattles the pair at gaps of 0-6.5 um (2 um on average) while
+    // the bridge holds it: a pair let go would drift back past its starting gap.
     let closest = rows.iter().map(|r| r["gap_m"]).fold(f64::INFINITY, f64::min);
     let step = rows.windows(2).map(|w| (w[1]["gap_m"] - w[0]["gap_m"]).abs()).fold(0.0, f64::max);
     println!("{} exchanges: closest gap {closest:.2e} m, largest change of the gap in one exchange {step:.2e} m", rows.len());

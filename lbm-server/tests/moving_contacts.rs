@@ -20,8 +20,7 @@
 mod common;
 
 use common::*;
-use lbm_server::grid::Setup;
-use lbm_server::grid::{Dims, FLUID};
+use lbm_server::grid::{Dims, Setup, FLUID};
 use lbm_server::particles::{paint, Sphere};
 use lbm_server::physics::params::{Collision, ViscosityBlend};
 
@@ -79,8 +78,8 @@ fn grains_passing_through_a_sealed_contact_stay_finite() {
 /// nodes (velocity flipping sign every step) that reached 0.09-0.12 lu/step within 300
 /// steps at gaps of 0.5-1.2 lu (0.117 here, with F_mu left out only at pinched nodes too),
 /// and stopped the --medium run at Mach 0.3 (docs/model.md, "The viscous force at
-/// solids"). Asserted: after 400 steps no fluid node is faster than
-/// 0.01 lu/step and every field is finite.
+/// solids"). Asserted: after 400 steps no fluid node is faster than 0.01 lu/step and
+/// every field is finite.
 #[test]
 fn air_in_a_sub_lattice_gap_between_wetted_grains_stays_at_rest() {
     let dims = Dims::new(48, 28, 28);

@@ -414,10 +414,9 @@ mod tests {
 
     /// Move the pair (a0, b0) in a box of n^3 along its line of centres to each separation
     /// offset in `path` (lu from the start, negative towards overlap; the first is painted
-    /// fresh) and check
-    /// that every repainted map has the solids and boundary of a fresh paint at the same
-    /// centres and that no fluid node lacks a fluid neighbour in either stencil; `check`
-    /// then sees each repaint (its number, the offset, the map, the grains).
+    /// fresh) and check that every repainted map has the solids and boundary of a fresh
+    /// paint at the same centres and that no fluid node lacks a fluid neighbour in either
+    /// stencil; `check` then sees each repaint (its number, the offset, the map, the grains).
     fn follow(n: usize, a0: Sphere, b0: Sphere, path: &[f64], mut check: impl FnMut(usize, f64, &SolidMap, &[Sphere; 2])) {
         let len = dist(std::array::from_fn(|k| a0.centre[k] - b0.centre[k]));
         let unit: Vec<f64> = (0..3).map(|k| (a0.centre[k] - b0.centre[k]) / len).collect();
