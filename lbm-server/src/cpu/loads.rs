@@ -22,8 +22,21 @@ pub(super) struct LoadCache {
     /// Whether a node's phi is current: fluid nodes and boundary solids (ghost phi), the
     /// nodes the sharp contact line interpolates from.
     live: Vec<bool>,
-    /// The unit geodesic meshes (`unit_mesh`) of the grains' division counts.
-    meshes: BTreeMap<usize, Vec<[f64; 3]>>,
+    /// The unit geodesic meshes of the grains' division counts.
+    meshes: BTreeMap<usize, UnitMesh>,
+}
+
+/// A geodesic mesh on the unit sphere (particles::contact_line): the vertices face after
+/// face, each face's (n + 1)^2 slots indexed i (n + 1) + j (i + j <= n; the rest unused),
+/// the triangles of a face as slot triples, and the area vector of each triangle of the
+/// whole mesh when it is wholly wet (face after face), so that the walk cuts only the
+/// triangles the line crosses (a few per cent of them).
+#[derive(Clone, Debug)]
+struct UnitMesh {
+    n: usize,
+    vertices: Vec<[f64; 3]>,
+    triangles: Vec<[usize; 3]>,
+    wet_area: Vec<[f64; 3]>,
 }
 
 /// The links of one grain from fluid nodes into its boundary solids, grouped by fluid node.
@@ -56,7 +69,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                 live[s as usize] = true;
             }
             let meshes = self.map.grains.iter().map(|g| divisions(g.radius)).collect::<BTreeSet<_>>();
-            let meshes = meshes.into_iter().map(|n| (n, unit_mesh(n))).collect();
+            let meshes = meshes.into_iter().map(|n| (n, UnitMesh::new(n))).collect();
             self.load_cache = Some(LoadCache { grains, live, meshes });
         }
         let this = &*self;
@@ -194,8 +207,8 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     fn contact_line(&self, sp: &Sphere, cache: &LoadCache, w: &mut [f64; LOAD_WORDS]) {
         let theta = self.p.contact_angle(sp.material as usize);
         let gamma = self.p.sigma;
-        let n = divisions(sp.radius);
-        let mesh = &cache.meshes[&n];
+        let mesh = &cache.meshes[&divisions(sp.radius)];
+        let n = mesh.n;
         // The mesh hangs from the centre on a 2^-32 lu grid: the same grain reached through
         // different unit round trips (a DEM frame's origin, metres and back) differs by an
         // ulp, and its loads must not.
@@ -204,8 +217,9 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         // Vertex values of one face, indexed i (n + 1) + j.
         let mut values = vec![0.0; side];
         let mut points = vec![[0.0; 3]; side];
+        let mut wet = [0.0; 3];
         for face in 0..FACES.len() {
-            let unit = &mesh[face * side..(face + 1) * side];
+            let unit = &mesh.vertices[face * side..(face + 1) * side];
             for i in 0..=n {
                 for j in 0..=n - i {
                     let k = i * (n + 1) + j;
@@ -214,9 +228,19 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                     values[k] = self.phi_on_sphere(std::array::from_fn(|a| anchor[a] + x[a]), &cache.live) - 0.5;
                 }
             }
-            for tri in face_triangles(n) {
-                let k = tri.map(|(i, j)| i * (n + 1) + j);
-                let c = cut(k.map(|k| points[k]), k.map(|k| values[k]), sp.radius, theta);
+            let areas = &mesh.wet_area[face * mesh.triangles.len()..(face + 1) * mesh.triangles.len()];
+            for (k, area) in mesh.triangles.iter().zip(areas) {
+                let v = k.map(|k| values[k]);
+                let wet_corners = v.iter().filter(|&&x| x > 0.0).count();
+                if wet_corners == 3 {
+                    for a in 0..3 {
+                        wet[a] += area[a];
+                    }
+                }
+                if wet_corners == 0 || wet_corners == 3 {
+                    continue;
+                }
+                let c = cut(k.map(|k| points[k]), v, sp.radius, theta);
                 for a in 0..3 {
                     w[3 + a] += gamma * c.line[a];
                     w[12 + a] += gamma * c.torque[a];
@@ -224,6 +248,9 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                 }
                 w[20] += c.length;
             }
+        }
+        for a in 0..3 {
+            w[21 + a] += sp.radius * sp.radius * wet[a];
         }
     }
 
@@ -246,19 +273,24 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     }
 }
 
-/// The unit vertices of the geodesic mesh of `n` divisions, face after face, each face's
-/// indexed i (n + 1) + j (i + j <= n; the rest unused).
-fn unit_mesh(n: usize) -> Vec<[f64; 3]> {
-    let side = (n + 1) * (n + 1);
-    let mut out = vec![[0.0; 3]; FACES.len() * side];
-    for face in 0..FACES.len() {
-        for i in 0..=n {
-            for j in 0..=n - i {
-                out[face * side + i * (n + 1) + j] = vertex(face, i, j, n);
+impl UnitMesh {
+    fn new(n: usize) -> UnitMesh {
+        let side = (n + 1) * (n + 1);
+        let mut vertices = vec![[0.0; 3]; FACES.len() * side];
+        for face in 0..FACES.len() {
+            for i in 0..=n {
+                for j in 0..=n - i {
+                    vertices[face * side + i * (n + 1) + j] = vertex(face, i, j, n);
+                }
             }
         }
+        let triangles: Vec<[usize; 3]> = face_triangles(n).map(|t| t.map(|(i, j)| i * (n + 1) + j)).collect();
+        let wet_area = (0..FACES.len())
+            .flat_map(|face| triangles.iter().map(move |k| (face, k)))
+            .map(|(face, k)| cut(k.map(|k| vertices[face * side + k]), [1.0; 3], 1.0, 0.0).wet_area)
+            .collect();
+        UnitMesh { n, vertices, triangles, wet_area }
     }
-    out
 }
 
 fn lattice_vector(e: [i32; 3]) -> Vector3<f64> {

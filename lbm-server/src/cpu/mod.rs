@@ -222,12 +222,17 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     /// `src`: 2 w_i (e_i . u_w) / cs2 (Ladd 1994), u_w the surface velocity of its grain at
     /// the link's midpoint; zero for walls, masks and grains at rest.
     fn wall_g(&self, n: usize, i: usize, src: usize) -> f64 {
+        self.wall_g_at(self.dims.coords(n), i, src)
+    }
+
+    /// `wall_g` of the fluid node at coordinates `c`.
+    fn wall_g_at(&self, c: [usize; 3], i: usize, src: usize) -> f64 {
         let Some(o) = self.owner[src].checked_sub(1) else { return 0.0 };
         let sp = &self.kin[o as usize];
         if !sp.is_moving() {
             return 0.0;
         }
-        let (c, e) = (self.dims.coords(n), G::E[i]);
+        let e = G::E[i];
         let x = [c[0] as f64 - 0.5 * e[0] as f64, c[1] as f64 - 0.5 * e[1] as f64, c[2] as f64 - 0.5 * e[2] as f64];
         let uw = sp.surface_velocity(min_image(self.dims, x, sp.centre));
         2.0 * G::W[i] * (e[0] as f64 * uw[0] + e[1] as f64 * uw[1] + e[2] as f64 * uw[2]) / G::CS2
@@ -407,15 +412,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         });
         if self.ghosts.is_none() {
             let this = &*self;
-            let plans = this
-                .boundary
-                .par_iter()
-                .map(|&s| {
-                    let s = s as usize;
-                    let grain = this.map.owner[s].checked_sub(1).map(|g| &this.map.grains[g as usize]);
-                    wetting::plan(s, this.dims, &this.flags, &this.p, &this.faces, &this.lg, grain)
-                })
-                .collect();
+            let plans = this.boundary.par_iter().map(|&s| this.ghost_plan(s as usize)).collect();
             self.ghosts = Some(plans);
         }
         let plans = self.ghosts.as_deref().unwrap_or_default();
@@ -424,6 +421,28 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         for (&s, v) in self.boundary.iter().zip(values) {
             self.phi[s as usize] = v;
         }
+    }
+
+    /// The wetting plan of boundary solid s for the current map and centres.
+    fn ghost_plan(&self, s: usize) -> wetting::Ghost {
+        let grain = self.map.owner[s].checked_sub(1).map(|g| &self.map.grains[g as usize]);
+        wetting::plan(s, self.dims, &self.flags, &self.p, &self.faces, &self.lg, grain)
+    }
+
+    /// Plan again, in place, the wetting ghosts of the boundary solids of the grains whose
+    /// centre is no longer the one in `before` (the map unchanged otherwise).
+    fn replan_moved(&mut self, before: &[[f64; 3]]) {
+        let moved: Vec<bool> = self.map.grains.iter().zip(before).map(|(g, &c)| g.centre != c).collect();
+        let Some(mut plans) = self.ghosts.take().filter(|_| moved.len() == self.map.grains.len()) else { return };
+        if moved.contains(&true) {
+            let this = &*self;
+            plans.par_iter_mut().zip(&this.boundary).for_each(|(plan, &s)| {
+                if this.map.owner[s as usize].checked_sub(1).is_some_and(|g| moved[g as usize]) {
+                    *plan = this.ghost_plan(s as usize);
+                }
+            });
+        }
+        self.ghosts = Some(plans);
     }
 
     /// One time step: collision and streaming, then phi and the wetting ghosts.
@@ -544,5 +563,41 @@ impl<T: Real, G: Stencil, H: Stencil> Solver for Engine<T, G, H> {
         self.refresh_ghosts();
         self.update_phi();
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::stencil::{Q19, Q7};
+    use super::*;
+    use crate::particles::{paint, Sphere};
+
+    /// The wetting plans kept across moves are those a fresh plan of the current map and
+    /// centres gives: after moves under the repaint tolerance (only the moved grain's probes
+    /// planned again, in place) and after a repaint (all planned again). Reference: the
+    /// plan of every boundary solid computed anew from the engine's state.
+    #[test]
+    fn kept_wetting_plans_follow_the_moved_grains() {
+        let mut s = crate::bench::drop_setup(24, LatticeKind::D3Q19, LatticeKind::D3Q7);
+        let mut a = Sphere::new([8.3, 9.1, 12.2], 4.0, 0);
+        let b = Sphere::new([16.4, 15.2, 11.7], 3.5, 0);
+        paint(&mut s, &[a, b]);
+        let mut e = Engine::<f64, Q19, Q7>::new(&s);
+        let fresh = |e: &Engine<f64, Q19, Q7>| e.boundary.iter().map(|&s| e.ghost_plan(s as usize)).collect::<Vec<_>>();
+        let mut changed = 0;
+        // 0.02 lu per move: repaints (tolerance 0.05 lu) at every third move or so.
+        for k in 0..8 {
+            a.centre[0] += 0.02;
+            a.centre[1] -= 0.013;
+            let before = e.ghosts.clone();
+            e.set_grains(&[a, b]).expect("move");
+            e.advance(1).expect("step");
+            let kept = e.ghosts.clone().expect("planned by the step");
+            let want = fresh(&e);
+            let differ = kept.iter().zip(&want).filter(|(a, b)| a != b).count();
+            assert!(kept.len() == want.len() && differ == 0, "move {k}: {differ} of {} kept plans differ from fresh ones", want.len());
+            changed += usize::from(before.as_ref() != Some(&kept));
+        }
+        assert_eq!(changed, 8, "each move changes the moved grain's probes");
     }
 }

@@ -13,7 +13,7 @@
 
 use super::real::Real;
 use super::stencil::{Stencil, QMAX};
-use super::{kernel, Engine};
+use super::{kernel, neg, Engine};
 use crate::grid::FLUID;
 use crate::particles::solid_map::REPAINT_TOLERANCE;
 use crate::particles::{min_image, Remap, Sphere};
@@ -52,9 +52,15 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     }
 
     pub(super) fn move_grains(&mut self, grains: &[Sphere]) -> anyhow::Result<()> {
+        let before: Vec<[f64; 3]> = self.map.grains.iter().map(|g| g.centre).collect();
         let r = self.map.update(grains, REPAINT_TOLERANCE)?;
-        // The wetting probes follow the new centres.
-        self.ghosts = None;
+        // The wetting probes follow the new centres: after a repaint all are planned again,
+        // otherwise those of the grains whose centre moved.
+        if r.is_empty() {
+            self.replan_moved(&before);
+        } else {
+            self.ghosts = None;
+        }
         // The nodes whose incoming populations the repaint can change: the changed nodes
         // and their neighbours, read before anything moves.
         let region: Vec<usize> = if r.is_empty() { Vec::new() } else { self.region(&r) };
@@ -94,8 +100,11 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             return false;
         }
         self.kin = self.map.grains.clone();
-        let plane = self.plane_len();
         let this = &*self;
+        let nx = self.dims.nx;
+        // The node's coordinates from its plane and row offset (one division, not the four
+        // of a flat index's).
+        let at = |z: usize, r: u32| [r as usize % nx, r as usize / nx, z];
         let fresh: Vec<(Vec<T>, Vec<Option<f64>>)> = (0..this.dims.nz)
             .into_par_iter()
             .map(|z| {
@@ -103,13 +112,19 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                 let g = pl
                     .glinks
                     .iter()
-                    .map(|l| T::of(this.wall_g(z * plane + l.r as usize, l.i as usize, this.link_src::<G>(z, l.r, l.i))))
+                    .map(|l| {
+                        let c = at(z, l.r);
+                        T::of(this.wall_g_at(c, l.i as usize, this.dims.neighbour_at(c, neg(G::E[l.i as usize]))))
+                    })
                     .collect();
-                let h = pl.hlinks.iter().map(|l| this.ratio_h(l.i as usize, this.link_src::<H>(z, l.r, l.i))).collect();
+                let h = pl
+                    .hlinks
+                    .iter()
+                    .map(|l| this.ratio_h(l.i as usize, this.dims.neighbour_at(at(z, l.r), neg(H::E[l.i as usize]))))
+                    .collect();
                 (g, h)
             })
             .collect();
-        let nx = self.dims.nx;
         let (gq, hq) = (kernel::block(G::Q, nx, self.dims.ny), kernel::block(H::Q, nx, self.dims.ny));
         self.planes.par_iter_mut().zip(self.g.par_chunks_mut(gq)).zip(self.h.par_chunks_mut(hq)).zip(fresh).for_each(
             |(((pl, g), h), (fg, fh))| {
@@ -130,12 +145,6 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             },
         );
         true
-    }
-
-    /// The solid that link (plane z, node r, direction i) of lattice S points into.
-    fn link_src<S: Stencil>(&self, z: usize, r: u32, i: u8) -> usize {
-        let e = S::E[i as usize];
-        self.dims.neighbour(z * self.plane_len() + r as usize, [-e[0], -e[1], -e[2]])
     }
 
     /// Apply a repaint (the caller then refreshes the ghosts and phi): covered nodes leave the books, uncovered nodes are refilled at

@@ -12,7 +12,7 @@ use crate::physics::params::{wetting_ghost, wetting_ghost_logistic, LatticeParam
 /// How the ghost phi of one boundary solid is made from the fluid's phi: everything but the
 /// phi values themselves, which depends only on the solid map and the grain's position, so
 /// it is planned once per map and grain state and evaluated every step (`eval`).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Ghost {
     /// On a grain: the wetting condition integrated along the true normal (logistic) from
     /// phi interpolated at the probe over the fluid corners `k` with weights `w` (zero for
