@@ -34,5 +34,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let s = serve(&options)?;
     eprintln!("session {} ended after {} requests, {} LBM steps: {}", options.session, s.requests, s.lbm_steps, s.goodbye);
+    eprintln!("session {} wall time: {}", options.session, s.timings);
     Ok(())
 }

@@ -155,6 +155,32 @@ pub(crate) fn neg(e: [i32; 3]) -> [i32; 3] {
     [-e[0], -e[1], -e[2]]
 }
 
+/// The moving wall's term of the g bounce-back at the fluid node at `c` along -e_i into
+/// solid `src`: 2 w_i (e_i . u_w) / cs2 (Ladd 1994), u_w the surface velocity of its grain
+/// (`owner`, `kin`) at the link's midpoint; zero for walls, masks and grains at rest.
+fn wall_g<G: Stencil>(dims: Dims, owner: &[u32], kin: &[Sphere], c: [usize; 3], i: usize, src: usize) -> f64 {
+    let Some(o) = owner[src].checked_sub(1) else { return 0.0 };
+    let sp = &kin[o as usize];
+    if !sp.is_moving() {
+        return 0.0;
+    }
+    let e = G::E[i];
+    let x = [c[0] as f64 - 0.5 * e[0] as f64, c[1] as f64 - 0.5 * e[1] as f64, c[2] as f64 - 0.5 * e[2] as f64];
+    let uw = sp.surface_velocity(min_image(dims, x, sp.centre));
+    2.0 * G::W[i] * (e[0] as f64 * uw[0] + e[1] as f64 * uw[1] + e[2] as f64 * uw[2]) / G::CS2
+}
+
+/// The factor of the h bounce-back into solid `src` along -e_i: (1 + x) / (1 - x),
+/// x = e_i . V / cs2 with V the grain's translation (only it moves phi through the wall;
+/// docs/model.md); None when it is 1.
+fn ratio_h<H: Stencil>(owner: &[u32], kin: &[Sphere], i: usize, src: usize) -> Option<f64> {
+    let o = owner[src].checked_sub(1)?;
+    let v = kin[o as usize].velocity;
+    let e = H::E[i];
+    let x = (e[0] as f64 * v[0] + e[1] as f64 * v[1] + e[2] as f64 * v[2]) / H::CS2;
+    (x != 0.0).then(|| (1.0 + x) / (1.0 - x))
+}
+
 impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     pub fn new(setup: &Setup) -> Self {
         let dims = setup.dims;
@@ -227,26 +253,11 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
 
     /// `wall_g` of the fluid node at coordinates `c`.
     fn wall_g_at(&self, c: [usize; 3], i: usize, src: usize) -> f64 {
-        let Some(o) = self.owner[src].checked_sub(1) else { return 0.0 };
-        let sp = &self.kin[o as usize];
-        if !sp.is_moving() {
-            return 0.0;
-        }
-        let e = G::E[i];
-        let x = [c[0] as f64 - 0.5 * e[0] as f64, c[1] as f64 - 0.5 * e[1] as f64, c[2] as f64 - 0.5 * e[2] as f64];
-        let uw = sp.surface_velocity(min_image(self.dims, x, sp.centre));
-        2.0 * G::W[i] * (e[0] as f64 * uw[0] + e[1] as f64 * uw[1] + e[2] as f64 * uw[2]) / G::CS2
+        wall_g::<G>(self.dims, &self.owner, &self.kin, c, i, src)
     }
 
-    /// The factor of the h bounce-back into solid `src` along -e_i: (1 + x) / (1 - x),
-    /// x = e_i . V / cs2 with V the grain's translation (only it moves phi through the wall;
-    /// docs/model.md); None when it is 1.
     fn ratio_h(&self, i: usize, src: usize) -> Option<f64> {
-        let o = self.owner[src].checked_sub(1)?;
-        let v = self.kin[o as usize].velocity;
-        let e = H::E[i];
-        let x = (e[0] as f64 * v[0] + e[1] as f64 * v[1] + e[2] as f64 * v[2]) / H::CS2;
-        (x != 0.0).then(|| (1.0 + x) / (1.0 - x))
+        ratio_h::<H>(&self.owner, &self.kin, i, src)
     }
 
     /// The incoming g_i at fluid node n.
@@ -398,6 +409,26 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         pl
     }
 
+    /// phi at the fluid nodes `nodes` from their incoming h, with the phase pass's
+    /// arithmetic (`kernel::phi_sum`: the rest population, then the pairs' sums), so that
+    /// they hold what a whole pass would give them.
+    fn phase_at(&mut self, nodes: &[usize]) {
+        let this = &*self;
+        let values: Vec<T> = nodes
+            .par_iter()
+            .map(|&n| {
+                let mut sum = this.pull_h(n, 0);
+                for i in (1..H::Q).step_by(2) {
+                    sum = T::pop_add(sum, T::pop_add(this.pull_h(n, i), this.pull_h(n, i + 1)));
+                }
+                T::unpop(sum)
+            })
+            .collect();
+        for (&n, v) in nodes.iter().zip(values) {
+            self.phi[n] = v;
+        }
+    }
+
     /// phi from the incoming h at fluid nodes, then ghost phi in boundary solids.
     fn update_phi(&mut self) {
         let (nx, ny, nz) = (self.dims.nx, self.dims.ny, self.dims.nz);
@@ -410,6 +441,12 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                 kernel::phase::<T, H>(&ctx, z, sp, &pl.hlinks, sc, phip);
             }
         });
+        self.update_wetting();
+    }
+
+    /// Ghost phi in the boundary solids from the current phi (planned first if the plans
+    /// were dropped).
+    fn update_wetting(&mut self) {
         if self.ghosts.is_none() {
             let this = &*self;
             let plans = this.boundary.par_iter().map(|&s| this.ghost_plan(s as usize)).collect();
@@ -599,5 +636,34 @@ mod tests {
             changed += usize::from(before.as_ref() != Some(&kept));
         }
         assert_eq!(changed, 8, "each move changes the moved grain's probes");
+    }
+
+    /// After a move without a repaint, phi is recomputed only where the rebase rescaled a
+    /// bounced h: it must equal, bit for bit, what a whole phase pass gives. Reference: the
+    /// pass itself (`update_phi`), in f64 and in f32 (fixed-point h).
+    #[test]
+    fn phi_after_a_move_equals_a_whole_phase_pass() {
+        fn check<T: Real>() {
+            let mut s = crate::bench::drop_setup(24, LatticeKind::D3Q19, LatticeKind::D3Q7);
+            let mut a = Sphere::new([8.3, 9.1, 12.2], 4.0, 0);
+            a.velocity = [0.01, -0.004, 0.002];
+            paint(&mut s, &[a]);
+            let mut e = Engine::<T, Q19, Q7>::new(&s);
+            e.advance(5).expect("steps");
+            for k in 0..4 {
+                a.velocity = [0.01 + 0.003 * k as f64, -0.004, 0.002 * k as f64];
+                a.centre[0] += 0.01;
+                e.set_grains(&[a]).expect("move");
+                let rescaled = e.planes.iter().flat_map(|p| &p.hlinks).filter(|l| l.scaled).count();
+                assert!(rescaled > 0, "{}: the moving grain scales its bounced h", T::NAME);
+                let kept = e.phi.clone();
+                e.update_phi();
+                let differ = kept.iter().zip(&e.phi).filter(|(a, b)| a.f64().to_bits() != b.f64().to_bits()).count();
+                assert_eq!(differ, 0, "{} move {k}: {differ} nodes' phi differ from a whole pass", T::NAME);
+                e.advance(2).expect("steps");
+            }
+        }
+        check::<f64>();
+        check::<f32>();
     }
 }

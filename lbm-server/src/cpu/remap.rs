@@ -70,10 +70,18 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             self.repaint(&r, &region, saved);
             self.load_cache = None;
         }
-        if rebased || !r.is_empty() {
+        if rebased.is_some() || !r.is_empty() {
             self.refresh_ghosts();
         }
-        self.update_phi();
+        if !r.is_empty() {
+            self.update_phi();
+        } else if let Some(nodes) = rebased {
+            // Without a repaint only the nodes whose bounced h the rebase rescaled have a
+            // new phi (a whole phase pass cost as much as two steps' loads); the ghosts
+            // follow their probes and those nodes.
+            self.phase_at(&nodes);
+            self.update_wetting();
+        }
         Ok(())
     }
 
@@ -93,58 +101,60 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     }
 
     /// Take the solid map's kinematics; the stored bounce-back terms of every link follow,
-    /// so that each link's incoming population is what it was. Returns whether any stored
-    /// population changed (the caller refreshes the ghost columns).
-    fn rebase(&mut self) -> bool {
+    /// so that each link's incoming population is what it was (to the rounding of a
+    /// rescaled h). Returns None if the kinematics did not change, else the fluid nodes
+    /// whose stored h was rescaled (the caller refreshes the ghost columns and their phi).
+    fn rebase(&mut self) -> Option<Vec<usize>> {
         if self.kin == self.map.grains {
-            return false;
+            return None;
         }
+        // Links into grains whose kinematics did not change keep their terms.
+        let changed: Vec<bool> = self.map.grains.iter().zip(&self.kin).map(|(a, b)| a != b).collect();
+        let changed = |owner: u32| owner.checked_sub(1).is_some_and(|o| changed.get(o as usize).copied().unwrap_or(true));
         self.kin = self.map.grains.clone();
-        let this = &*self;
-        let nx = self.dims.nx;
+        let (dims, owner, kin) = (self.dims, &self.owner, &self.kin);
+        let nx = dims.nx;
         // The node's coordinates from its plane and row offset (one division, not the four
         // of a flat index's).
         let at = |z: usize, r: u32| [r as usize % nx, r as usize / nx, z];
-        let fresh: Vec<(Vec<T>, Vec<Option<f64>>)> = (0..this.dims.nz)
-            .into_par_iter()
-            .map(|z| {
-                let pl = &this.planes[z];
-                let g = pl
-                    .glinks
-                    .iter()
-                    .map(|l| {
-                        let c = at(z, l.r);
-                        T::of(this.wall_g_at(c, l.i as usize, this.dims.neighbour_at(c, neg(G::E[l.i as usize]))))
-                    })
-                    .collect();
-                let h = pl
-                    .hlinks
-                    .iter()
-                    .map(|l| this.ratio_h(l.i as usize, this.dims.neighbour_at(at(z, l.r), neg(H::E[l.i as usize]))))
-                    .collect();
-                (g, h)
-            })
-            .collect();
-        let (gq, hq) = (kernel::block(G::Q, nx, self.dims.ny), kernel::block(H::Q, nx, self.dims.ny));
-        self.planes.par_iter_mut().zip(self.g.par_chunks_mut(gq)).zip(self.h.par_chunks_mut(hq)).zip(fresh).for_each(
-            |(((pl, g), h), (fg, fh))| {
-                for (l, new) in pl.glinks.iter_mut().zip(fg) {
+        let (gq, hq) = (kernel::block(G::Q, nx, dims.ny), kernel::block(H::Q, nx, dims.ny));
+        let plane = nx * dims.ny;
+        let rescaled = self.planes.par_iter_mut().zip(self.g.par_chunks_mut(gq)).zip(self.h.par_chunks_mut(hq)).enumerate().map(
+            |(z, ((pl, g), h))| {
+                let mut nodes = Vec::new();
+                for l in pl.glinks.iter_mut() {
+                    let c = at(z, l.r);
+                    let src = dims.neighbour_at(c, neg(G::E[l.i as usize]));
+                    if !changed(owner[src]) {
+                        continue;
+                    }
+                    let new = T::of(super::wall_g::<G>(dims, owner, kin, c, l.i as usize, src));
                     g[kernel::local(G::Q, G::OPP[l.i as usize], l.r as usize, nx)] += l.add - new;
                     l.add = new;
                 }
-                for (l, new) in pl.hlinks.iter_mut().zip(fh) {
+                for l in pl.hlinks.iter_mut() {
+                    let src = dims.neighbour_at(at(z, l.r), neg(H::E[l.i as usize]));
+                    if !changed(owner[src]) {
+                        continue;
+                    }
+                    let new = super::ratio_h::<H>(owner, kin, l.i as usize, src);
                     let old = if l.scaled { l.add.f64() } else { 1.0 };
                     let new_ratio = new.unwrap_or(1.0);
                     if old != new_ratio {
                         let k = kernel::local(H::Q, H::OPP[l.i as usize], l.r as usize, nx);
                         h[k] = T::pop_scale(h[k], T::of(old / new_ratio));
+                        // A node's links are consecutive.
+                        if nodes.last() != Some(&(z * plane + l.r as usize)) {
+                            nodes.push(z * plane + l.r as usize);
+                        }
                     }
                     l.scaled = new.is_some();
                     l.add = T::of(new_ratio);
                 }
+                nodes
             },
         );
-        true
+        Some(rescaled.flatten_iter().collect())
     }
 
     /// Apply a repaint (the caller then refreshes the ghosts and phi): covered nodes leave the books, uncovered nodes are refilled at

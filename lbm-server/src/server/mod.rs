@@ -17,6 +17,7 @@ pub mod checkpoint;
 pub mod handshake;
 mod plausible;
 pub mod session;
+pub mod timings;
 
 use crate::backend::Backend;
 use crate::output::components::ComponentsCsv;
@@ -34,6 +35,7 @@ use protocol::ProtocolError;
 use session::Session;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
+use timings::Timings;
 
 /// How long a server that refused or failed waits for the client to read why.
 pub const LINGER: Duration = Duration::from_secs(5);
@@ -54,6 +56,7 @@ pub struct ServeSummary {
     pub requests: u64,
     pub lbm_steps: u64,
     pub goodbye: String,
+    pub timings: Timings,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -112,10 +115,14 @@ pub fn serve(options: &ServeOptions) -> Result<ServeSummary, ServeError> {
     };
     link.reply_control(&ControlReply::Accepted(Box::new(session.accepted())))?;
     loop {
-        match link.wait_request(&mut hook)? {
+        let waited = Instant::now();
+        let request = link.wait_request(&mut hook)?;
+        Timings::add(&mut session.timings.dem, waited);
+        match request {
             Request::Goodbye(reason) => {
                 link.reply_control(&ControlReply::Bye)?;
-                return Ok(ServeSummary { requests: session.sequence, lbm_steps: session.solver.step_count(), goodbye: reason });
+                let (requests, lbm_steps) = (session.sequence, session.solver.step_count());
+                return Ok(ServeSummary { requests, lbm_steps, goodbye: reason, timings: session.timings });
             }
             Request::Step(h, states) => match step(&mut session, &h, &states, &mut out, &mut || client_alive(&link, &mut hook)) {
                 Ok((reply, loads)) => link.send_reply(&reply, &loads)?,
@@ -165,7 +172,9 @@ fn step(
     s.queue_shift(command, h.command_amount);
     let from = s.solver.step_count();
     let n = s.advance(&spheres, target, alive)?;
+    let t = Instant::now();
     let table = s.table().map_err(|e| format!("integrating the grain loads at LBM step {target}: {e:#}"))?;
+    let t = Timings::add(&mut s.timings.loads, t);
     if let Some(load) = s.implausible_load(&table) {
         // Found between two guard checks: the guards, run now, say where the fluid went.
         let d = s.solver.diagnostics().map_err(|e| format!("computing diagnostics at LBM step {target}: {e:#}"))?;
@@ -182,6 +191,7 @@ fn step(
         let si = SiDiagnostics::new(&s.last, &s.scene.units, s.initial_water);
         out.record(&si, target, &s.scene.units, &table)?;
     }
+    let t = Timings::add(&mut s.timings.diagnostics, t);
     if h.flags & FLAG_FRAME != 0 {
         let Some(dir) = out.dir.clone() else {
             return Err("a frame was asked for, but the session has no output folder (Hello::out_dir)".into());
@@ -200,6 +210,7 @@ fn step(
         let path = checkpoint::write(&dir, &ck)?;
         tracing::info!("checkpoint at LBM step {target}: {}", path.display());
     }
+    Timings::add(&mut s.timings.output, t);
     let analysed = h.flags & FLAG_ANALYSIS != 0;
     if analysed {
         s.analyse().map_err(|e| format!("analysing the water at LBM step {target}: {e:#}"))?;

@@ -24,6 +24,7 @@ use super::analysis::Analysis;
 use super::checkpoint::{self, Checkpoint};
 use super::handshake::{scene_of, Refusal};
 use super::plausible::implausible_load;
+use super::timings::Timings;
 use crate::backend::{make_solver, Backend};
 use crate::output::grains::GrainTable;
 use crate::particles::load_mean::{self, LoadMean};
@@ -70,6 +71,8 @@ pub struct Session {
     /// the reply sends (`table`); empty after an interval of no step, whose reply sends the
     /// loads of the current state.
     pub load_mean: LoadMean,
+    /// Where the session's wall time went.
+    pub timings: Timings,
 }
 
 impl Session {
@@ -100,6 +103,7 @@ impl Session {
             shifted_now: 0.0,
             analysis: None,
             load_mean: LoadMean::default(),
+            timings: Timings::default(),
             scene,
             solver,
             key,
@@ -349,12 +353,25 @@ impl Session {
         let from = self.solver.step_count();
         let n = target - from;
         let failed = |what: &str, step: u64, e: anyhow::Error| format!("{what} at LBM step {step}: {e:#}");
-        if !start.is_empty() {
-            self.solver.set_grains(start).map_err(|e| failed("moving the grains", from, e))?;
-        }
         let moving = start.iter().any(|g| g.is_moving());
         let speed = start.iter().map(|g| g.velocity.iter().map(|c| c * c).sum::<f64>().sqrt()).fold(0.0, f64::max);
         let group = if speed > 0.0 { ((MOVE_PER_GROUP_LU / speed).floor() as u64).clamp(1, MAX_GROUP_STEPS) } else { MAX_GROUP_STEPS };
+        // The end of the group whose positions the grains stand at. Moving grains go
+        // straight to the first group's (a move costs a rebase of every link and a phase
+        // pass), unless the loads before the first step are sampled, at the start's.
+        let mut placed = None;
+        if !start.is_empty() {
+            let t = Instant::now();
+            if moving && !load_mean::samples_before(n) {
+                let g1 = group.min(n);
+                let at = crate::scene::grains::at_step(start, &self.scene.geometry, g1);
+                self.solver.set_grains(&at).map_err(|e| failed("moving the grains", from, e))?;
+                placed = Some(g1);
+            } else {
+                self.solver.set_grains(start).map_err(|e| failed("moving the grains", from, e))?;
+            }
+            Timings::add(&mut self.timings.moves, t);
+        }
         let mut done = 0;
         let mut chunk = 8u64;
         // Steps and wall time since `alive` was last asked: it is asked once a chunk's worth
@@ -371,7 +388,9 @@ impl Session {
             let at_step = from + done;
             // A pending interface shift goes in one sub-shift at a time (process::shift).
             if let Some(d) = self.shift.take(at_step) {
+                let t = Instant::now();
                 self.shifted_now += self.solver.shift_interface(d).map_err(|e| failed("shifting the interface", at_step, e))?;
+                Timings::add(&mut self.timings.shifts, t);
             }
             let mut k = chunk.min(n - done);
             if let Some(next) = self.shift.steps_to_next(at_step) {
@@ -384,14 +403,22 @@ impl Session {
                 let mut j = done;
                 while j < done + k {
                     let g1 = ((j / group + 1) * group).min(n);
-                    let at = crate::scene::grains::at_step(start, &self.scene.geometry, g1);
-                    self.solver.set_grains(&at).map_err(|e| failed("moving the grains", from + j, e))?;
+                    let mut t = Instant::now();
+                    if placed != Some(g1) {
+                        let at = crate::scene::grains::at_step(start, &self.scene.geometry, g1);
+                        self.solver.set_grains(&at).map_err(|e| failed("moving the grains", from + j, e))?;
+                        placed = Some(g1);
+                        t = Timings::add(&mut self.timings.moves, t);
+                    }
                     let hi = g1.min(done + k);
                     self.solver.advance(hi - j).map_err(|e| failed("advancing", from + j, e))?;
+                    Timings::add(&mut self.timings.fluid, t);
                     j = hi;
                 }
             } else {
+                let t = Instant::now();
                 self.solver.advance(k).map_err(|e| failed("advancing", from + done, e))?;
+                Timings::add(&mut self.timings.fluid, t);
             }
             done += k;
             if done > quiet {
@@ -412,7 +439,9 @@ impl Session {
     /// Add the loads of the current step to the mean that `table` sends.
     fn note_loads(&mut self) -> anyhow::Result<()> {
         if !self.ids.is_empty() {
+            let t = Instant::now();
             self.load_mean.add(self.solver.step_count(), self.solver.grain_loads()?);
+            Timings::add(&mut self.timings.loads, t);
         }
         Ok(())
     }
@@ -428,6 +457,7 @@ impl Session {
 
     /// Analyse the water of the current state (fields read back).
     pub fn analyse(&mut self) -> anyhow::Result<&Analysis> {
+        let t = Instant::now();
         let fields = self.solver.fields()?;
         let periodic = std::array::from_fn(|a| self.scene.geometry.periodic(a));
         let width = self.scene.params.width;
@@ -443,6 +473,7 @@ impl Session {
         // The next analysis needs only phi and the flags of this one (not 40 bytes a node).
         let fields = crate::solver::Fields { pressure: Vec::new(), velocity: Vec::new(), ..fields };
         self.analysis = Some(Analysis { step, state, area, motion, interval, kinetic_energy, fields });
+        Timings::add(&mut self.timings.analyses, t);
         Ok(self.analysis.as_ref().expect("just set"))
     }
 
