@@ -96,7 +96,13 @@ impl<T: Real> Coeffs<T> {
 /// every pull along x be a plain slice of its source row.
 #[inline(always)]
 pub fn local(q: usize, i: usize, r: usize, nx: usize) -> usize {
-    (r / nx * q + i) * (nx + 2) + r % nx + 1
+    local_at(q, i, r % nx, r / nx, nx)
+}
+
+/// `local` of the node at (x, y) of its plane.
+#[inline]
+pub fn local_at(q: usize, i: usize, x: usize, y: usize, nx: usize) -> usize {
+    (y * q + i) * (nx + 2) + x + 1
 }
 
 /// Length of one plane's block of a distribution with q directions.

@@ -281,6 +281,25 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         }
     }
 
+    /// `pull_h` of the fluid node at coordinates `c`, its slots found without divisions.
+    fn pull_h_at(&self, c: [usize; 3], i: usize) -> T::Pop {
+        let (d, e) = (self.dims, H::E[i]);
+        let wrap = |c: usize, e: i32, len: usize| match c as isize - e as isize {
+            s if s < 0 => (s + len as isize) as usize,
+            s if s as usize >= len => s as usize - len,
+            s => s as usize,
+        };
+        let s = [wrap(c[0], e[0], d.nx), wrap(c[1], e[1], d.ny), wrap(c[2], e[2], d.nz)];
+        let src = d.index(s[0], s[1], s[2]);
+        let slot = |i: usize, c: [usize; 3]| c[2] * kernel::block(H::Q, d.nx, d.ny) + kernel::local_at(H::Q, i, c[0], c[1], d.nx);
+        if self.is_fluid(src) {
+            self.h[slot(i, s)]
+        } else {
+            let v = self.h[slot(H::OPP[i], c)];
+            self.ratio_h(i, src).map_or(v, |r| T::pop_scale(v, T::of(r)))
+        }
+    }
+
     /// Store incoming g_i = v of fluid node n where the next pull finds it.
     fn push_g(&mut self, n: usize, i: usize, v: T) {
         let src = self.dims.neighbour(n, neg(G::E[i]));
@@ -417,9 +436,10 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let values: Vec<T> = nodes
             .par_iter()
             .map(|&n| {
-                let mut sum = this.pull_h(n, 0);
+                let c = this.dims.coords(n);
+                let mut sum = this.pull_h_at(c, 0);
                 for i in (1..H::Q).step_by(2) {
-                    sum = T::pop_add(sum, T::pop_add(this.pull_h(n, i), this.pull_h(n, i + 1)));
+                    sum = T::pop_add(sum, T::pop_add(this.pull_h_at(c, i), this.pull_h_at(c, i + 1)));
                 }
                 T::unpop(sum)
             })

@@ -129,11 +129,12 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                         continue;
                     }
                     let new = T::of(super::wall_g::<G>(dims, owner, kin, c, l.i as usize, src));
-                    g[kernel::local(G::Q, G::OPP[l.i as usize], l.r as usize, nx)] += l.add - new;
+                    g[kernel::local_at(G::Q, G::OPP[l.i as usize], c[0], c[1], nx)] += l.add - new;
                     l.add = new;
                 }
                 for l in pl.hlinks.iter_mut() {
-                    let src = dims.neighbour_at(at(z, l.r), neg(H::E[l.i as usize]));
+                    let c = at(z, l.r);
+                    let src = dims.neighbour_at(c, neg(H::E[l.i as usize]));
                     if !changed(owner[src]) {
                         continue;
                     }
@@ -141,7 +142,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                     let old = if l.scaled { l.add.f64() } else { 1.0 };
                     let new_ratio = new.unwrap_or(1.0);
                     if old != new_ratio {
-                        let k = kernel::local(H::Q, H::OPP[l.i as usize], l.r as usize, nx);
+                        let k = kernel::local_at(H::Q, H::OPP[l.i as usize], c[0], c[1], nx);
                         h[k] = T::pop_scale(h[k], T::of(old / new_ratio));
                         // A node's links are consecutive.
                         if nodes.last() != Some(&(z * plane + l.r as usize)) {
