@@ -15,7 +15,7 @@ pub mod water;
 
 use crate::backend::{make_solver, Backend};
 use crate::gpu::{shared_context, GpuSolver};
-use crate::grid::{profile, Dims, Setup};
+use crate::grid::{profile, Dims, Setup, FLUID};
 use crate::lattice::LatticeKind;
 use crate::physics::params::{Collision, LatticeParams};
 use crate::solver::Solver;
@@ -42,6 +42,69 @@ pub struct BenchCase {
     pub achieved_gbs: f64,
     /// Achieved over measured copy bandwidth.
     pub roofline_fraction: f64,
+    /// Packed bed only: what the coupling adds to a step for these grains.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub grain_work: Option<GrainWork>,
+}
+
+/// The per-grain work of a coupled step on the packed bed, each part the mean of repeated
+/// calls (milliseconds), beside one fluid step: the loads (eq. 7) of grains at rest and of
+/// moving grains, and one move under the repaint tolerance (new kinematics: the links'
+/// bounce-back terms rebased, the wetting probes of the moved grains re-planned).
+#[derive(Clone, Debug, Serialize)]
+pub struct GrainWork {
+    pub grains: usize,
+    pub boundary_links: usize,
+    pub step_ms: f64,
+    pub loads_at_rest_ms: f64,
+    pub loads_moving_ms: f64,
+    pub move_ms: f64,
+    /// Moving loads over one fluid step.
+    pub loads_share: f64,
+}
+
+/// Time the grain work of `s` (a packed bed whose grains are painted, `boundary_links`
+/// links from its fluid nodes into them): `reps` calls each.
+fn grain_work(s: &mut dyn Solver, boundary_links: usize, step_ms: f64, reps: usize) -> anyhow::Result<GrainWork> {
+    let rest: Vec<_> = s.grains().to_vec();
+    let timed = |s: &mut dyn Solver, f: &dyn Fn(&mut dyn Solver, usize) -> anyhow::Result<()>| -> anyhow::Result<f64> {
+        f(s, 0)?;
+        let t = Instant::now();
+        for k in 1..=reps {
+            f(s, k)?;
+        }
+        Ok(t.elapsed().as_secs_f64() * 1e3 / reps as f64)
+    };
+    let loads = |s: &mut dyn Solver, _: usize| s.grain_loads().map(|_| ());
+    let loads_at_rest_ms = timed(s, &loads)?;
+    // Every grain moving (1e-4 lu/step, 1e-5 rad/step), displaced back and forth by 0.01 lu:
+    // the link geometry stays, the kinematics change at every call.
+    let moved = |k: usize| -> Vec<crate::particles::Sphere> {
+        let d = if k % 2 == 0 { 0.01 } else { -0.01 };
+        rest.iter()
+            .map(|g| {
+                let mut g = g.clone();
+                g.centre[0] += d;
+                g.velocity = [1e-4 * (1.0 + d), -2e-4, 0.5e-4];
+                g.omega = [1e-5, 0.0, -1e-5 * (1.0 + d)];
+                g
+            })
+            .collect()
+    };
+    let move_ms = timed(s, &|s, k| s.set_grains(&moved(k)))?;
+    // Loads are sampled after a step (server::session), when the links have the new kinematics.
+    s.advance(1)?;
+    let loads_moving_ms = timed(s, &loads)?;
+    s.set_grains(&rest)?;
+    Ok(GrainWork {
+        grains: rest.len(),
+        boundary_links,
+        step_ms,
+        loads_at_rest_ms,
+        loads_moving_ms,
+        move_ms,
+        loads_share: loads_moving_ms / step_ms,
+    })
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -126,6 +189,13 @@ pub fn packed_setup(n: usize, lg: LatticeKind, lh: LatticeKind) -> Setup {
     s
 }
 
+/// Links from fluid nodes into grains in the hydrodynamic lattice.
+fn boundary_links(s: &Setup) -> usize {
+    let e = crate::lattice::Lattice::new(s.params.lattice_g).e;
+    let solid = |k: usize| s.flags[k] != FLUID && s.owner[k] > 0;
+    (0..s.dims.count()).filter(|&k| s.flags[k] == FLUID).map(|k| e.iter().filter(|&&d| solid(s.dims.neighbour(k, d))).count()).sum()
+}
+
 /// Run the benchmark on `backend`; `steps` per case (after `steps / 5` warm-up steps).
 pub fn run_bench(
     sizes: &[usize],
@@ -164,6 +234,8 @@ pub fn run_bench(
             let seconds = t.elapsed().as_secs_f64();
             let d = s.diagnostics()?;
             anyhow::ensure!(d.nonfinite == 0, "bench case {n}^3 {lg:?}/{lh:?} went non-finite");
+            let step_ms = seconds * 1e3 / steps as f64;
+            let grain_work = if packed { Some(grain_work(s.as_mut(), boundary_links(&setup), step_ms, 10)?) } else { None };
             let nodes = setup.dims.count();
             let fluid = setup.fluid_count();
             let mlups = fluid as f64 * steps as f64 / seconds / 1e6;
@@ -183,6 +255,7 @@ pub fn run_bench(
                 peak_fraction: flops.zip(peak).map(|(f, p)| mlups * 1e6 * f as f64 / 1e9 / p),
                 achieved_gbs: achieved,
                 roofline_fraction: achieved / bw,
+                grain_work,
             });
         }
     }
@@ -221,6 +294,22 @@ impl std::fmt::Display for BenchReport {
                 fl,
                 pk
             )?;
+        }
+        for c in &self.cases {
+            if let Some(w) = &c.grain_work {
+                writeln!(
+                    f,
+                    "{:>5}^3 {} grains, {} links: step {:.2} ms, loads {:.2} ms at rest / {:.2} ms moving ({:.0} % of a step), move {:.2} ms",
+                    c.n,
+                    w.grains,
+                    w.boundary_links,
+                    w.step_ms,
+                    w.loads_at_rest_ms,
+                    w.loads_moving_ms,
+                    100.0 * w.loads_share,
+                    w.move_ms
+                )?;
+            }
         }
         Ok(())
     }

@@ -10,7 +10,7 @@ use crate::grid::FLUID;
 use crate::particles::contact_line::{cut, divisions, face_triangles, vertex, FACES};
 use crate::particles::loads::{LOAD_WORDS, PURE_PHASE};
 use crate::particles::{GrainLoad, Sphere};
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -124,8 +124,9 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     ///
     /// The links from fluid nodes into the grain's boundary solids are taken grouped by
     /// fluid node: a node's phase field, density and gradient (18 neighbour reads) serve all
-    /// of its links, about four on a sphere, instead of being read again for each. The sum is
-    /// the same as forces.wgsl's link by link, in another order.
+    /// of its links, about four on a sphere, instead of being read again for each, and the
+    /// terms linear in the area vectors are summed per node. The sums are forces.wgsl's link
+    /// by link, in another order.
     fn load_words(&self, h: usize, l: &GrainLinks, cache: &LoadCache) -> [f64; LOAD_WORDS] {
         let p = &self.p;
         let sp = &self.map.grains[h];
@@ -135,6 +136,9 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let off: Vec<isize> = G::E.iter().map(|e| e[0] as isize + nx * e[1] as isize + plane * e[2] as isize).collect();
         let len = Vector3::new(self.dims.nx as f64, self.dims.ny as f64, self.dims.nz as f64);
         let moving = sp.is_moving();
+        // Kinematics set since the last collision (remap.rs, `defer_kinematics`): the
+        // next pulls still bounce with the links' present ones.
+        let pull = self.kin.get(h).filter(|k| *k != sp);
         // The links' populations read in one pass first: scattered over the planes, they
         // miss the cache, and independent loads wait for memory together rather than one by
         // one between the links' arithmetic.
@@ -154,38 +158,48 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             // links' midpoints, half a link away, have the same one on any grain smaller
             // than half the box.
             let image = (at - centre).zip_map(&len, |d, l| l * (d / l).round());
+            // The node's offset from the centre; each link's lever is half a link further.
+            let r0 = at - centre - image;
+            // The Korteweg stress and the diffuse line are linear in the links' area
+            // vectors dA_i: summed over the node's links they need only D = sum dA_i and,
+            // for their torques, P = sum (-2 w_i / cs2) e_i e_i^T.
+            let (mut dsum, mut psum) = (Vector3::zeros(), Matrix3::zeros());
             for (&(i, _), &g) in l.links[first..node.end as usize].iter().zip(&g[first..node.end as usize]) {
                 let i = i as usize;
                 let e = lattice_vector(G::E[i]);
                 // The link's midpoint, relative to the centre: the momentum exchange's lever.
-                let r = at + 0.5 * e - centre - image;
+                let r = r0 + 0.5 * e;
                 let uw = Vector3::from(sp.surface_velocity(r.into()));
                 // Ladd's term 2 w_i (e_i . u_w) / cs2 of the link (wall_g): pull_g(f, OPP[i]),
                 // whose source is a solid of this grain, is the bounced-back population less
                 // it, and the outgoing one plus it.
                 let ladd = 2.0 * G::W[i] * (e[0] * uw[0] + e[1] * uw[1] + e[2] * uw[2]) / G::CS2;
-                let gin = (g + T::of(if moving { -ladd } else { 0.0 })).f64();
-                let gout = gin + ladd;
-                let da = e * (-2.0 * G::W[i] / G::CS2);
-                let exchange = rho * ((gout + gin) * e - (gout - gin) * uw);
-                let korteweg = fk * da - kappa * grad * grad.dot(&da);
-                let line = gamma * gn * (da - nh * nh.dot(&da));
-                // Words 0-2 / 9-11, 6-8 / 15-17 and 31-33 / 34-36 (the diffuse line); the sharp
-                // line's 3-5 / 12-14 come from the mesh.
-                for (fw, tw, v) in [(0, 9, exchange), (6, 15, korteweg), (31, 34, line)] {
-                    let t = r.cross(&v);
-                    for a in 0..3 {
-                        w[fw + a] += v[a];
-                        w[tw + a] += t[a];
+                let bounced = match pull {
+                    Some(k) if k.is_moving() => {
+                        let u = k.surface_velocity((r + centre - Vector3::from(k.centre)).into());
+                        -2.0 * G::W[i] * (e[0] * u[0] + e[1] * u[1] + e[2] * u[2]) / G::CS2
                     }
+                    Some(_) => 0.0,
+                    None if moving => -ladd,
+                    None => 0.0,
+                };
+                let gin = (g + T::of(bounced)).f64();
+                let gout = gin + ladd;
+                let c = -2.0 * G::W[i] / G::CS2;
+                let da = e * c;
+                dsum += da;
+                psum += (e * c) * e.transpose();
+                // Words 0-2 / 9-11 (the momentum exchange).
+                let exchange = rho * ((gout + gin) * e - (gout - gin) * uw);
+                let t = r.cross(&exchange);
+                for a in 0..3 {
+                    w[a] += exchange[a];
+                    w[9 + a] += t[a];
                 }
                 let ns = r / r.norm().max(1e-9);
                 let area = da.dot(&ns);
                 w[18] += phi * area;
                 w[19] += area;
-                for a in 0..3 {
-                    w[24 + a] += phi * da[a];
-                }
                 // The link's pressure, from the populations it exchanges (at rest g = w_i p*).
                 let pressure = rho * G::CS2 * (gin + gout) / (2.0 * G::W[i]);
                 if phi > 1.0 - PURE_PHASE {
@@ -195,6 +209,21 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                     w[29] += pressure;
                     w[30] += 1.0;
                 }
+            }
+            // Words 6-8 / 15-17 (Korteweg) and 31-33 / 34-36 (the diffuse line): with
+            // r_i = r0 + e_i / 2 and e_i x dA_i = 0, sum r_i x (a dA_i + b (v . dA_i)) =
+            // r0 x (a D + b (v . D)) + (P v) x b / 2 for a vector b. The sharp line's 3-5 /
+            // 12-14 come from the mesh.
+            let korteweg = fk * dsum - kappa * grad * grad.dot(&dsum);
+            let tk = r0.cross(&korteweg) - 0.5 * kappa * (psum * grad).cross(&grad);
+            let line = gamma * gn * (dsum - nh * nh.dot(&dsum));
+            let tl = r0.cross(&line) - 0.5 * gamma * gn * (psum * nh).cross(&nh);
+            for a in 0..3 {
+                w[6 + a] += korteweg[a];
+                w[15 + a] += tk[a];
+                w[31 + a] += line[a];
+                w[34 + a] += tl[a];
+                w[24 + a] += phi * dsum[a];
             }
             first = node.end as usize;
         }
@@ -258,18 +287,42 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     /// corners of its cell that are `live` (fluid or boundary solids, whose ghost phi
     /// continues the profile; deeper solids keep stale values), weights renormalised.
     fn phi_on_sphere(&self, at: [f64; 3], live: &[bool]) -> f64 {
-        let (mut acc, mut wsum) = (0.0, 0.0);
-        for (k, wt, _) in self.dims.cell_corners(at) {
-            if live[k] {
-                acc += wt * self.phi[k].f64();
-                wsum += wt;
-            }
+        let d = self.dims;
+        let base = at.map(f64::floor);
+        let len = [d.nx, d.ny, d.nz];
+        if !(0..3).all(|a| base[a] >= 0.0 && base[a] + 1.0 < len[a] as f64) {
+            return interpolate_live(d.cell_corners(at).map(|(k, w, _)| (k, w)), &self.phi, live);
         }
-        if wsum > 0.0 {
-            acc / wsum
-        } else {
-            0.0
+        // A cell none of whose corners wraps (nearly all): Dims::cell_corners' nodes and
+        // weights, in its order, without its periodic arithmetic.
+        let k0 = d.index(base[0] as usize, base[1] as usize, base[2] as usize);
+        let f = [at[0] - base[0], at[1] - base[1], at[2] - base[2]];
+        let wt = |a: usize, o: usize| if o == 1 { f[a] } else { 1.0 - f[a] };
+        interpolate_live(
+            std::array::from_fn(|c| {
+                let o = [c & 1, (c >> 1) & 1, (c >> 2) & 1];
+                (k0 + o[0] + d.nx * (o[1] + d.ny * o[2]), wt(0, o[0]) * wt(1, o[1]) * wt(2, o[2]))
+            }),
+            &self.phi,
+            live,
+        )
+    }
+}
+
+/// The weighted mean of phi over the corners that are `live`, weights renormalised; 0 if
+/// none is.
+fn interpolate_live<T: Real>(corners: [(usize, f64); 8], phi: &[T], live: &[bool]) -> f64 {
+    let (mut acc, mut wsum) = (0.0, 0.0);
+    for (k, wt) in corners {
+        if live[k] {
+            acc += wt * phi[k].f64();
+            wsum += wt;
         }
+    }
+    if wsum > 0.0 {
+        acc / wsum
+    } else {
+        0.0
     }
 }
 

@@ -63,6 +63,10 @@ pub struct Plane<T> {
     spans: Vec<Span>,
     glinks: Vec<Link<T>>,
     hlinks: Vec<Link<T>>,
+    /// The links' terms for the next kinematics (`Engine::next_kin`), link by link; empty
+    /// when none wait: g's `add`, and h's (`scaled`, `add`).
+    gnext: Vec<T>,
+    hnext: Vec<(bool, T)>,
 }
 
 struct Snapshot<T: Real> {
@@ -82,8 +86,11 @@ pub struct Engine<T: Real, G: Stencil, H: Stencil> {
     /// run ahead of them inside `set_grains`.
     flags: Vec<Flag>,
     owner: Vec<u32>,
-    /// The grain kinematics the stored bounce-back terms were computed with.
+    /// The grain kinematics the links' bounce-back terms were computed with.
     kin: Vec<Sphere>,
+    /// Kinematics set since the last collision, whose terms (`Plane::gnext`, `hnext`) the
+    /// links take after the next one (remap.rs, `defer_kinematics`).
+    next_kin: Option<Vec<Sphere>>,
     map: SolidMap,
     boundary: Vec<u32>,
     /// The wetting plan of each boundary solid; None when the map or a grain has changed.
@@ -195,6 +202,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             flags: setup.flags.clone(),
             owner: setup.owner.clone(),
             kin: setup.grains.clone(),
+            next_kin: None,
             boundary: map.boundary(),
             ghosts: None,
             load_cache: None,
@@ -520,6 +528,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         std::mem::swap(&mut self.g, &mut self.g2);
         std::mem::swap(&mut self.h, &mut self.h2);
         self.step += 1;
+        self.take_next_kinematics();
         self.update_phi();
     }
 
@@ -557,11 +566,15 @@ impl<T: Real, G: Stencil, H: Stencil> Solver for Engine<T, G, H> {
     }
 
     fn save_snapshot(&mut self) -> anyhow::Result<()> {
+        self.settle_kinematics();
         self.snapshot = Some(Box::new(Snapshot { g: self.g.clone(), h: self.h.clone(), phi: self.phi.clone(), step: self.step }));
         Ok(())
     }
 
     fn restore_snapshot(&mut self) -> anyhow::Result<bool> {
+        if self.snapshot.is_some() {
+            self.settle_kinematics();
+        }
         match &self.snapshot {
             Some(s) => {
                 self.g.clone_from(&s.g);
@@ -591,6 +604,8 @@ impl<T: Real, G: Stencil, H: Stencil> Solver for Engine<T, G, H> {
     }
 
     fn save_state(&mut self) -> anyhow::Result<SolverState> {
+        // A checkpoint's links are rebuilt from its kinematics: pending ones go in first.
+        self.settle_kinematics();
         let (mut hb, mut gb) = (Vec::new(), Vec::new());
         T::pop_bytes(&self.h, &mut hb);
         T::bytes(&self.g, &mut gb);
@@ -614,6 +629,7 @@ impl<T: Real, G: Stencil, H: Stencil> Solver for Engine<T, G, H> {
         self.step = s.step;
         // The stored bounce-back terms are those of the checkpoint's kinematics.
         self.kin = self.map.grains.clone();
+        self.next_kin = None;
         self.ghosts = None;
         self.load_cache = None;
         self.planes = (0..self.dims.nz).into_par_iter().map(|z| self.build_plane(z)).collect();
@@ -658,8 +674,8 @@ mod tests {
         assert_eq!(changed, 8, "each move changes the moved grain's probes");
     }
 
-    /// After a move without a repaint, phi is recomputed only where the rebase rescaled a
-    /// bounced h: it must equal, bit for bit, what a whole phase pass gives. Reference: the
+    /// After a move without a repaint phi is kept (the new kinematics wait for the next
+    /// collision): it must equal, bit for bit, what a whole phase pass gives. Reference: the
     /// pass itself (`update_phi`), in f64 and in f32 (fixed-point h).
     #[test]
     fn phi_after_a_move_equals_a_whole_phase_pass() {
@@ -685,5 +701,54 @@ mod tests {
         }
         check::<f64>();
         check::<f32>();
+    }
+
+    /// New kinematics under the repaint tolerance wait for the pulls after the next
+    /// collision (remap.rs, `defer_kinematics`); rebasing the stored values at once, as a
+    /// checkpoint does (`settle_kinematics`), must give the same loads right after each move
+    /// and the same flow after the steps. Reference: the rebase path, f64, to 1e-10 of the
+    /// scales; taking the new terms one collision early differs by the velocity change's
+    /// bounce-back term (about 1e-4 of the velocity scale here).
+    #[test]
+    fn deferred_kinematics_equal_a_rebase_of_the_stored_values() {
+        let mut s = crate::bench::drop_setup(24, LatticeKind::D3Q19, LatticeKind::D3Q7);
+        let mut a = Sphere::new([8.3, 9.1, 12.2], 4.0, 0);
+        a.velocity = [0.01, -0.004, 0.002];
+        a.omega = [0.0, 0.001, -0.002];
+        paint(&mut s, &[a]);
+        let mut deferred = Engine::<f64, Q19, Q7>::new(&s);
+        let mut rebased = Engine::<f64, Q19, Q7>::new(&s);
+        for e in [&mut deferred, &mut rebased] {
+            e.advance(5).expect("steps");
+        }
+        for k in 0..4 {
+            a.velocity = [0.01 + 0.004 * k as f64, -0.004, 0.003 * k as f64];
+            a.omega = [0.001 * k as f64, 0.001, -0.002];
+            a.centre[0] += 0.01;
+            deferred.set_grains(&[a]).expect("move");
+            rebased.set_grains(&[a]).expect("move");
+            assert!(deferred.next_kin.is_some(), "move {k}: the new kinematics wait for the next collision");
+            rebased.settle_kinematics();
+            let (la, lb) = (deferred.loads(), rebased.loads());
+            let scale = 2.0 * std::f64::consts::PI * s.params.sigma * a.radius;
+            for (x, y) in [(la[0].force, lb[0].force), (la[0].force_fluid, lb[0].force_fluid), (la[0].torque, lb[0].torque)] {
+                let d = (0..3).map(|c| (x[c] - y[c]).abs()).fold(0.0, f64::max);
+                assert!(d < 1e-10 * scale, "move {k}: loads {x:?} against the rebase's {y:?}");
+            }
+            for e in [&mut deferred, &mut rebased] {
+                e.advance(2).expect("steps");
+            }
+        }
+        let (fa, fb) = (deferred.read_fields(), rebased.read_fields());
+        let max = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let diff = |x: &[f64], y: &[f64]| x.iter().zip(y).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        let (ua, ub): (Vec<f64>, Vec<f64>) =
+            (fa.velocity.iter().flatten().copied().collect(), fb.velocity.iter().flatten().copied().collect());
+        let (du, dp, dphi) = (diff(&ua, &ub) / max(&ub), diff(&fa.pressure, &fb.pressure) / max(&fb.pressure), diff(&fa.phi, &fb.phi));
+        println!("deferred against rebased: |du|/u {du:.1e}, |dp|/p {dp:.1e}, |dphi| {dphi:.1e}");
+        assert!(
+            du < 1e-10 && dp < 1e-10 && dphi < 1e-10,
+            "the deferred kinematics changed the flow: |du|/u {du}, |dp|/p {dp}, |dphi| {dphi}"
+        );
     }
 }

@@ -5,8 +5,10 @@
 //! change of the solid map or of a wall velocity changes what a pull returns. Both are
 //! written so that the incoming populations every fluid node had before the change are the
 //! ones it has after, as in a layout that stores them (the oracle's and the GPU's):
-//! - new velocities: each link's stored bounce-back term is rebased to the new wall
-//!   velocity (`rebase`);
+//! - new velocities: the pulls before the next collision keep each link's present
+//!   bounce-back term, the ones after take the new wall velocity's (`defer_kinematics`);
+//!   where the links are copied or rebuilt first, the stored values are rebased to the new
+//!   terms instead (`rebase`);
 //! - a repaint: the incoming populations of the nodes around the changed ones are read
 //!   with the old map, the repaint is applied to them (covered nodes leave the books,
 //!   uncovered nodes are refilled), and they are stored back with the new map.
@@ -54,35 +56,110 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     pub(super) fn move_grains(&mut self, grains: &[Sphere]) -> anyhow::Result<()> {
         let before: Vec<[f64; 3]> = self.map.grains.iter().map(|g| g.centre).collect();
         let r = self.map.update(grains, REPAINT_TOLERANCE)?;
-        // The wetting probes follow the new centres: after a repaint all are planned again,
-        // otherwise those of the grains whose centre moved.
         if r.is_empty() {
+            // The wetting probes follow the new centres (those of the grains whose centre
+            // moved); the populations and phi stay, the new kinematics wait for the next
+            // collision.
             self.replan_moved(&before);
-        } else {
-            self.ghosts = None;
+            if self.defer_kinematics() {
+                self.update_wetting();
+            }
+            return Ok(());
         }
+        self.ghosts = None;
         // The nodes whose incoming populations the repaint can change: the changed nodes
         // and their neighbours, read before anything moves.
-        let region: Vec<usize> = if r.is_empty() { Vec::new() } else { self.region(&r) };
+        let region: Vec<usize> = self.region(&r);
         let saved: HashMap<usize, Incoming<T>> = region.iter().filter(|&&m| self.is_fluid(m)).map(|&m| (m, self.incoming(m))).collect();
-        let rebased = self.rebase();
-        if !r.is_empty() {
-            self.repaint(&r, &region, saved);
-            self.load_cache = None;
+        self.drop_next_kinematics();
+        self.rebase();
+        self.repaint(&r, &region, saved);
+        self.load_cache = None;
+        self.refresh_ghosts();
+        self.update_phi();
+        Ok(())
+    }
+
+    /// Set the solid map's kinematics for the pulls after the next collision. The pulls
+    /// before it keep the links' present terms, so that each fluid node's incoming
+    /// populations are what they were, as in a layout that stores them: the same as a
+    /// `rebase` of the stored values, without touching them (no scattered read-modify-write
+    /// of every link's slot, no change of phi to recompute). Returns whether the kinematics
+    /// differ from the links' present ones.
+    fn defer_kinematics(&mut self) -> bool {
+        if self.kin == self.map.grains {
+            self.drop_next_kinematics();
+            return false;
         }
-        if rebased.is_some() || !r.is_empty() {
+        let changed: Vec<bool> = self.map.grains.iter().zip(&self.kin).map(|(a, b)| a != b).collect();
+        let changed = |owner: u32| owner.checked_sub(1).is_some_and(|o| changed.get(o as usize).copied().unwrap_or(true));
+        let (dims, owner, kin) = (self.dims, &self.owner, &self.map.grains);
+        let nx = dims.nx;
+        self.planes.par_iter_mut().enumerate().for_each(|(z, pl)| {
+            let at = |r: u32| [r as usize % nx, r as usize / nx, z];
+            pl.gnext.clear();
+            pl.gnext.extend(pl.glinks.iter().map(|l| {
+                let c = at(l.r);
+                let src = dims.neighbour_at(c, neg(G::E[l.i as usize]));
+                if changed(owner[src]) {
+                    T::of(super::wall_g::<G>(dims, owner, kin, c, l.i as usize, src))
+                } else {
+                    l.add
+                }
+            }));
+            pl.hnext.clear();
+            pl.hnext.extend(pl.hlinks.iter().map(|l| {
+                let src = dims.neighbour_at(at(l.r), neg(H::E[l.i as usize]));
+                if changed(owner[src]) {
+                    let new = super::ratio_h::<H>(owner, kin, l.i as usize, src);
+                    (new.is_some(), T::of(new.unwrap_or(1.0)))
+                } else {
+                    (l.scaled, l.add)
+                }
+            }));
+        });
+        self.next_kin = Some(self.map.grains.clone());
+        true
+    }
+
+    /// After a collision: the links take the terms of the kinematics set before it.
+    pub(super) fn take_next_kinematics(&mut self) {
+        let Some(next) = self.next_kin.take() else { return };
+        self.planes.par_iter_mut().for_each(|pl| {
+            for (l, &add) in pl.glinks.iter_mut().zip(&pl.gnext) {
+                l.add = add;
+            }
+            for (l, &(scaled, add)) in pl.hlinks.iter_mut().zip(&pl.hnext) {
+                l.scaled = scaled;
+                l.add = add;
+            }
+            pl.gnext.clear();
+            pl.hnext.clear();
+        });
+        self.kin = next;
+    }
+
+    fn drop_next_kinematics(&mut self) {
+        if self.next_kin.take().is_some() {
+            for pl in &mut self.planes {
+                pl.gnext.clear();
+                pl.hnext.clear();
+            }
+        }
+    }
+
+    /// Put kinematics that wait for the next collision into the stored values now (a
+    /// `rebase`), for what copies or rebuilds the links (checkpoints, snapshots).
+    pub(super) fn settle_kinematics(&mut self) {
+        if self.next_kin.is_none() {
+            return;
+        }
+        self.drop_next_kinematics();
+        if let Some(nodes) = self.rebase() {
             self.refresh_ghosts();
-        }
-        if !r.is_empty() {
-            self.update_phi();
-        } else if let Some(nodes) = rebased {
-            // Without a repaint only the nodes whose bounced h the rebase rescaled have a
-            // new phi (a whole phase pass cost as much as two steps' loads); the ghosts
-            // follow their probes and those nodes.
             self.phase_at(&nodes);
             self.update_wetting();
         }
-        Ok(())
     }
 
     fn region(&self, r: &Remap) -> Vec<usize> {
