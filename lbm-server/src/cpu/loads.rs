@@ -4,7 +4,7 @@
 //! GPU's twin.
 
 use super::real::Real;
-use super::stencil::Stencil;
+use super::stencil::{Stencil, QMAX};
 use super::{neg, Engine};
 use crate::grid::FLUID;
 use crate::particles::contact_line::{cut, divisions, face_triangles, vertex, FACES};
@@ -29,14 +29,16 @@ pub(super) struct LoadCache {
 /// A geodesic mesh on the unit sphere (particles::contact_line): the vertices face after
 /// face, each face's (n + 1)^2 slots indexed i (n + 1) + j (i + j <= n; the rest unused),
 /// the triangles of a face as slot triples, and the area vector of each triangle of the
-/// whole mesh when it is wholly wet (face after face), so that the walk cuts only the
-/// triangles the line crosses (a few per cent of them).
+/// whole mesh when it is wholly wet (face after face) and of each face, so that the walk
+/// cuts only the triangles the line crosses (a few per cent of them).
 #[derive(Clone, Debug)]
 struct UnitMesh {
     n: usize,
     vertices: Vec<[f64; 3]>,
     triangles: Vec<[usize; 3]>,
     wet_area: Vec<[f64; 3]>,
+    /// The sum of `wet_area` over each face's triangles.
+    face_area: Vec<[f64; 3]>,
 }
 
 /// The links of one grain from fluid nodes into its boundary solids, grouped by fluid node.
@@ -114,10 +116,9 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let c = node.at.map(|v| v as usize);
         for i in 1..G::Q {
             let k = if node.inner { (node.f as isize + off[i]) as usize } else { self.dims.neighbour_at(c, G::E[i]) };
-            let ph = self.phi[k].f64();
-            grad += lattice_vector(G::E[i]) * (G::W[i] * ph / G::CS2);
+            grad += lattice_vector(G::E[i]) * (G::W[i] * self.phi[k].f64());
         }
-        grad
+        grad / G::CS2
     }
 
     /// The words of particles::loads::GrainLoad::from_words for grain `h`, whose links are `l`.
@@ -136,6 +137,11 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let off: Vec<isize> = G::E.iter().map(|e| e[0] as isize + nx * e[1] as isize + plane * e[2] as isize).collect();
         let len = Vector3::new(self.dims.nx as f64, self.dims.ny as f64, self.dims.nz as f64);
         let moving = sp.is_moving();
+        // Per direction: 2 w_i / cs2 (Ladd's term per unit e_i . u_w, and minus the area
+        // vector per unit e_i) and cs2 / (2 w_i) (a link's pressure per unit population), so
+        // that the links multiply instead of divide.
+        let ladd_w: [f64; QMAX] = std::array::from_fn(|i| if i < G::Q { 2.0 * G::W[i] / G::CS2 } else { 0.0 });
+        let press_w: [f64; QMAX] = std::array::from_fn(|i| if i < G::Q { G::CS2 / (2.0 * G::W[i]) } else { 0.0 });
         // Kinematics set since the last collision (remap.rs, `defer_kinematics`): the
         // next pulls still bounce with the links' present ones.
         let pull = self.kin.get(h).filter(|k| *k != sp);
@@ -173,11 +179,11 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                 // Ladd's term 2 w_i (e_i . u_w) / cs2 of the link (wall_g): pull_g(f, OPP[i]),
                 // whose source is a solid of this grain, is the bounced-back population less
                 // it, and the outgoing one plus it.
-                let ladd = 2.0 * G::W[i] * (e[0] * uw[0] + e[1] * uw[1] + e[2] * uw[2]) / G::CS2;
+                let ladd = ladd_w[i] * e.dot(&uw);
                 let bounced = match pull {
                     Some(k) if k.is_moving() => {
-                        let u = k.surface_velocity((r + centre - Vector3::from(k.centre)).into());
-                        -2.0 * G::W[i] * (e[0] * u[0] + e[1] * u[1] + e[2] * u[2]) / G::CS2
+                        let u = Vector3::from(k.surface_velocity((r + centre - Vector3::from(k.centre)).into()));
+                        -ladd_w[i] * e.dot(&u)
                     }
                     Some(_) => 0.0,
                     None if moving => -ladd,
@@ -185,10 +191,9 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                 };
                 let gin = (g + T::of(bounced)).f64();
                 let gout = gin + ladd;
-                let c = -2.0 * G::W[i] / G::CS2;
-                let da = e * c;
+                let da = e * -ladd_w[i];
                 dsum += da;
-                psum += (e * c) * e.transpose();
+                psum += da * e.transpose();
                 // Words 0-2 / 9-11 (the momentum exchange).
                 let exchange = rho * ((gout + gin) * e - (gout - gin) * uw);
                 let t = r.cross(&exchange);
@@ -196,12 +201,11 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                     w[a] += exchange[a];
                     w[9 + a] += t[a];
                 }
-                let ns = r / r.norm().max(1e-9);
-                let area = da.dot(&ns);
+                let area = da.dot(&r) / r.norm().max(1e-9);
                 w[18] += phi * area;
                 w[19] += area;
                 // The link's pressure, from the populations it exchanges (at rest g = w_i p*).
-                let pressure = rho * G::CS2 * (gin + gout) / (2.0 * G::W[i]);
+                let pressure = rho * press_w[i] * (gin + gout);
                 if phi > 1.0 - PURE_PHASE {
                     w[27] += pressure;
                     w[28] += 1.0;
@@ -249,13 +253,26 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let mut wet = [0.0; 3];
         for face in 0..FACES.len() {
             let unit = &mesh.vertices[face * side..(face + 1) * side];
+            let mut wet_vertices = 0;
             for i in 0..=n {
                 for j in 0..=n - i {
                     let k = i * (n + 1) + j;
                     let x = unit[k].map(|c| c * sp.radius);
                     points[k] = x;
                     values[k] = self.phi_on_sphere(std::array::from_fn(|a| anchor[a] + x[a]), &cache.live) - 0.5;
+                    wet_vertices += usize::from(values[k] > 0.0);
                 }
+            }
+            // A face wholly dry or wholly wet (most of them) has no line and adds all or
+            // none of its area.
+            if wet_vertices == 0 {
+                continue;
+            }
+            if wet_vertices == (n + 1) * (n + 2) / 2 {
+                for a in 0..3 {
+                    wet[a] += mesh.face_area[face][a];
+                }
+                continue;
             }
             let areas = &mesh.wet_area[face * mesh.triangles.len()..(face + 1) * mesh.triangles.len()];
             for (k, area) in mesh.triangles.iter().zip(areas) {
@@ -338,11 +355,15 @@ impl UnitMesh {
             }
         }
         let triangles: Vec<[usize; 3]> = face_triangles(n).map(|t| t.map(|(i, j)| i * (n + 1) + j)).collect();
-        let wet_area = (0..FACES.len())
+        let wet_area: Vec<[f64; 3]> = (0..FACES.len())
             .flat_map(|face| triangles.iter().map(move |k| (face, k)))
             .map(|(face, k)| cut(k.map(|k| vertices[face * side + k]), [1.0; 3], 1.0, 0.0).wet_area)
             .collect();
-        UnitMesh { n, vertices, triangles, wet_area }
+        let face_area = wet_area
+            .chunks(triangles.len())
+            .map(|face: &[[f64; 3]]| face.iter().fold([0.0; 3], |s, a| std::array::from_fn(|k| s[k] + a[k])))
+            .collect();
+        UnitMesh { n, vertices, triangles, wet_area, face_area }
     }
 }
 
