@@ -80,10 +80,10 @@ fn grain_work(s: &mut dyn Solver, boundary_links: usize, step_ms: f64, reps: usi
     // Every grain moving (1e-4 lu/step, 1e-5 rad/step), displaced back and forth by 0.01 lu:
     // the link geometry stays, the kinematics change at every call.
     let moved = |k: usize| -> Vec<crate::particles::Sphere> {
-        let d = if k % 2 == 0 { 0.01 } else { -0.01 };
+        let d = if k.is_multiple_of(2) { 0.01 } else { -0.01 };
         rest.iter()
             .map(|g| {
-                let mut g = g.clone();
+                let mut g = *g;
                 g.centre[0] += d;
                 g.velocity = [1e-4 * (1.0 + d), -2e-4, 0.5e-4];
                 g.omega = [1e-5, 0.0, -1e-5 * (1.0 + d)];
