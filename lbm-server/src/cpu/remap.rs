@@ -13,10 +13,11 @@
 //!   with the old map, the repaint is applied to them (covered nodes leave the books,
 //!   uncovered nodes are refilled), and they are stored back with the new map.
 
+use super::kernel::Link;
 use super::real::Real;
 use super::stencil::{Stencil, QMAX};
 use super::{kernel, neg, Engine};
-use crate::grid::FLUID;
+use crate::grid::{Dims, FLUID};
 use crate::particles::solid_map::REPAINT_TOLERANCE;
 use crate::particles::{min_image, Remap, Sphere};
 use rayon::prelude::*;
@@ -32,6 +33,20 @@ struct Incoming<T: Real> {
 /// refill whose stencil neighbours are all new.
 fn box_offsets() -> impl Iterator<Item = [i32; 3]> {
     (-2..=2).flat_map(|z| (-2..=2).flat_map(move |y| (-2..=2).map(move |x| [x, y, z]))).filter(|&e| e != [0, 0, 0])
+}
+
+/// Whether the grain owning a solid (owner = grain + 1) has kinematics in `new` other than
+/// in `old`; walls and masks (owner 0) have none.
+fn changed_owners(new: &[Sphere], old: &[Sphere]) -> impl Fn(u32) -> bool {
+    let changed: Vec<bool> = new.iter().zip(old).map(|(a, b)| a != b).collect();
+    move |owner| owner.checked_sub(1).is_some_and(|o| changed.get(o as usize).copied().unwrap_or(true))
+}
+
+/// The coordinates of a link's fluid node in plane z (from its row offset: one division,
+/// not the four of a flat index's) and the solid it bounces from.
+fn link_ends<S: Stencil, T>(dims: Dims, z: usize, l: &Link<T>) -> ([usize; 3], usize) {
+    let c = [l.r as usize % dims.nx, l.r as usize / dims.nx, z];
+    (c, dims.neighbour_at(c, neg(S::E[l.i as usize])))
 }
 
 impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
@@ -91,16 +106,12 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             self.drop_next_kinematics();
             return false;
         }
-        let changed: Vec<bool> = self.map.grains.iter().zip(&self.kin).map(|(a, b)| a != b).collect();
-        let changed = |owner: u32| owner.checked_sub(1).is_some_and(|o| changed.get(o as usize).copied().unwrap_or(true));
+        let changed = changed_owners(&self.map.grains, &self.kin);
         let (dims, owner, kin) = (self.dims, &self.owner, &self.map.grains);
-        let nx = dims.nx;
         self.planes.par_iter_mut().enumerate().for_each(|(z, pl)| {
-            let at = |r: u32| [r as usize % nx, r as usize / nx, z];
             pl.gnext.clear();
             pl.gnext.extend(pl.glinks.iter().map(|l| {
-                let c = at(l.r);
-                let src = dims.neighbour_at(c, neg(G::E[l.i as usize]));
+                let (c, src) = link_ends::<G, T>(dims, z, l);
                 if changed(owner[src]) {
                     T::of(super::wall_g::<G>(dims, owner, kin, c, l.i as usize, src))
                 } else {
@@ -109,7 +120,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             }));
             pl.hnext.clear();
             pl.hnext.extend(pl.hlinks.iter().map(|l| {
-                let src = dims.neighbour_at(at(l.r), neg(H::E[l.i as usize]));
+                let (_, src) = link_ends::<H, T>(dims, z, l);
                 if changed(owner[src]) {
                     let new = super::ratio_h::<H>(owner, kin, l.i as usize, src);
                     (new.is_some(), T::of(new.unwrap_or(1.0)))
@@ -186,22 +197,17 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             return None;
         }
         // Links into grains whose kinematics did not change keep their terms.
-        let changed: Vec<bool> = self.map.grains.iter().zip(&self.kin).map(|(a, b)| a != b).collect();
-        let changed = |owner: u32| owner.checked_sub(1).is_some_and(|o| changed.get(o as usize).copied().unwrap_or(true));
+        let changed = changed_owners(&self.map.grains, &self.kin);
         self.kin = self.map.grains.clone();
         let (dims, owner, kin) = (self.dims, &self.owner, &self.kin);
         let nx = dims.nx;
-        // The node's coordinates from its plane and row offset (one division, not the four
-        // of a flat index's).
-        let at = |z: usize, r: u32| [r as usize % nx, r as usize / nx, z];
         let (gq, hq) = (kernel::block(G::Q, nx, dims.ny), kernel::block(H::Q, nx, dims.ny));
         let plane = nx * dims.ny;
         let rescaled = self.planes.par_iter_mut().zip(self.g.par_chunks_mut(gq)).zip(self.h.par_chunks_mut(hq)).enumerate().map(
             |(z, ((pl, g), h))| {
                 let mut nodes = Vec::new();
                 for l in pl.glinks.iter_mut() {
-                    let c = at(z, l.r);
-                    let src = dims.neighbour_at(c, neg(G::E[l.i as usize]));
+                    let (c, src) = link_ends::<G, T>(dims, z, l);
                     if !changed(owner[src]) {
                         continue;
                     }
@@ -210,8 +216,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
                     l.add = new;
                 }
                 for l in pl.hlinks.iter_mut() {
-                    let c = at(z, l.r);
-                    let src = dims.neighbour_at(c, neg(H::E[l.i as usize]));
+                    let (c, src) = link_ends::<H, T>(dims, z, l);
                     if !changed(owner[src]) {
                         continue;
                     }
