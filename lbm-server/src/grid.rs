@@ -37,25 +37,38 @@ impl Dims {
     pub fn neighbour(&self, n: usize, e: [i32; 3]) -> usize {
         self.neighbour_at(self.coords(n), e)
     }
-    /// The 8 corners of the cell around node coordinates `x` (periodic): each corner's node,
-    /// trilinear weight and coordinates unwrapped next to `x`.
+    /// The 8 corners of the cell around node coordinates `x` (periodic): each corner's node
+    /// and trilinear weight, corner c at offset (c & 1, (c >> 1) & 1, (c >> 2) & 1).
+    #[inline]
+    pub fn cell_weights(&self, x: [f64; 3]) -> [(usize, f64); 8] {
+        let base = x.map(f64::floor);
+        let f = [x[0] - base[0], x[1] - base[1], x[2] - base[2]];
+        let wt = |a: usize, o: usize| if o == 1 { f[a] } else { 1.0 - f[a] };
+        let offset = |c: usize| [c & 1, (c >> 1) & 1, (c >> 2) & 1];
+        let weight = |o: [usize; 3]| wt(0, o[0]) * wt(1, o[1]) * wt(2, o[2]);
+        let len = [self.nx, self.ny, self.nz];
+        if (0..3).all(|a| base[a] >= 0.0 && base[a] + 1.0 < len[a] as f64) {
+            // A cell none of whose corners wraps (nearly all): nodes by offset from the
+            // first, without the periodic arithmetic.
+            let k0 = self.index(base[0] as usize, base[1] as usize, base[2] as usize);
+            std::array::from_fn(|c| {
+                let o = offset(c);
+                (k0 + o[0] + self.nx * (o[1] + self.ny * o[2]), weight(o))
+            })
+        } else {
+            std::array::from_fn(|c| {
+                let o = offset(c);
+                (self.neighbour_at([0, 0, 0], std::array::from_fn(|a| (base[a] + o[a] as f64) as i32)), weight(o))
+            })
+        }
+    }
+
+    /// `cell_weights` with each corner's coordinates unwrapped next to `x`.
     pub fn cell_corners(&self, x: [f64; 3]) -> [(usize, f64, [f64; 3]); 8] {
         let base = x.map(f64::floor);
-        let len = [self.nx, self.ny, self.nz];
-        // A cell none of whose corners wraps (nearly all) takes its nodes by offset from the
-        // first, without the periodic arithmetic.
-        let first = (0..3)
-            .all(|a| base[a] >= 0.0 && base[a] + 1.0 < len[a] as f64)
-            .then(|| self.index(base[0] as usize, base[1] as usize, base[2] as usize));
-        std::array::from_fn(|corner| {
-            let o = [corner & 1, (corner >> 1) & 1, (corner >> 2) & 1];
-            let at: [f64; 3] = std::array::from_fn(|a| base[a] + o[a] as f64);
-            let w = (0..3).map(|a| if o[a] == 1 { x[a] - base[a] } else { 1.0 - (x[a] - base[a]) }).product();
-            let n = match first {
-                Some(k) => k + o[0] + self.nx * (o[1] + self.ny * o[2]),
-                None => self.neighbour_at([0, 0, 0], at.map(|c| c as i32)),
-            };
-            (n, w, at)
+        let w = self.cell_weights(x);
+        std::array::from_fn(|c| {
+            (w[c].0, w[c].1, [base[0] + (c & 1) as f64, base[1] + ((c >> 1) & 1) as f64, base[2] + ((c >> 2) & 1) as f64])
         })
     }
 

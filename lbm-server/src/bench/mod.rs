@@ -49,8 +49,9 @@ pub struct BenchCase {
 
 /// The per-grain work of a coupled step on the packed bed, each part the mean of repeated
 /// calls (milliseconds), beside one fluid step: the loads (eq. 7) of grains at rest and of
-/// moving grains, and one move under the repaint tolerance (new kinematics: the links'
-/// bounce-back terms rebased, the wetting probes of the moved grains re-planned).
+/// moving grains, one move under the repaint tolerance (new kinematics: the links'
+/// bounce-back terms rebased, the wetting probes of the moved grains re-planned), and one
+/// water analysis.
 #[derive(Clone, Debug, Serialize)]
 pub struct GrainWork {
     pub grains: usize,
@@ -59,13 +60,16 @@ pub struct GrainWork {
     pub loads_at_rest_ms: f64,
     pub loads_moving_ms: f64,
     pub move_ms: f64,
+    /// One water analysis as the served session does it (`water::analysis`): the saturated
+    /// bed is one cluster.
+    pub analysis_ms: f64,
     /// Moving loads over one fluid step.
     pub loads_share: f64,
 }
 
 /// Time the grain work of `s` (a packed bed whose grains are painted, `boundary_links`
 /// links from its fluid nodes into them): `reps` calls each.
-fn grain_work(s: &mut dyn Solver, boundary_links: usize, step_ms: f64, reps: usize) -> anyhow::Result<GrainWork> {
+fn grain_work(s: &mut dyn Solver, width: f64, boundary_links: usize, step_ms: f64, reps: usize) -> anyhow::Result<GrainWork> {
     let rest: Vec<_> = s.grains().to_vec();
     let timed = |s: &mut dyn Solver, f: &dyn Fn(&mut dyn Solver, usize) -> anyhow::Result<()>| -> anyhow::Result<f64> {
         f(s, 0)?;
@@ -96,6 +100,11 @@ fn grain_work(s: &mut dyn Solver, boundary_links: usize, step_ms: f64, reps: usi
     s.advance(1)?;
     let loads_moving_ms = timed(s, &loads)?;
     s.set_grains(&rest)?;
+    // Once: at 350^3 an analysis reads back and labels 43 M nodes.
+    let t = Instant::now();
+    let (clusters, _) = water::analysis(s, width)?;
+    let analysis_ms = t.elapsed().as_secs_f64() * 1e3;
+    anyhow::ensure!(clusters == 1, "the saturated bed holds {clusters} water clusters");
     Ok(GrainWork {
         grains: rest.len(),
         boundary_links,
@@ -103,6 +112,7 @@ fn grain_work(s: &mut dyn Solver, boundary_links: usize, step_ms: f64, reps: usi
         loads_at_rest_ms,
         loads_moving_ms,
         move_ms,
+        analysis_ms,
         loads_share: loads_moving_ms / step_ms,
     })
 }
@@ -165,28 +175,39 @@ pub fn copy_bandwidth_gbs(ctx: &crate::gpu::GpuContext) -> f64 {
     2.0 * size as f64 * reps as f64 / t.elapsed().as_secs_f64() / 1e9
 }
 
-/// A packed bed of fixed grains, saturated with water (a cubic array of 4^3 overlapping
-/// grains of radius 0.55 n / 4, every other one pushed off-centre): for what skipping solid
-/// nodes saves. (The drop of `drop_setup` cut by the grains is not an equilibrium and blows
-/// up at density ratio 1000; the cost of a step does not depend on the values.)
-pub fn packed_setup(n: usize, lg: LatticeKind, lh: LatticeKind) -> Setup {
+/// A packed bed of `grains` fixed grains, saturated with water: the first `grains` sites of a
+/// cubic array of m^3 (m = the cube root, rounded up) overlapping grains of radius 0.55 n / m,
+/// every other one pushed off-centre; 64 (m = 4) is porosity 0.37. For what skipping solid
+/// nodes saves, and with m^3 ~ 3,750 at n = 350 the paper's grain count and radius (~12 lu).
+/// (The drop of `drop_setup` cut by the grains is not an equilibrium and blows up at density
+/// ratio 1000; the cost of a step does not depend on the values.)
+pub fn packed_setup(n: usize, grains: usize, lg: LatticeKind, lh: LatticeKind) -> Setup {
     use crate::particles::{paint, Sphere};
     let mut s = drop_setup(n, lg, lh);
     s.phi.fill(1.0);
     s.params.contact_angles = vec![40f64.to_radians()];
-    let a = n as f64 / 4.0;
+    let m = packed_side(grains);
+    let a = n as f64 / m as f64;
     let r = 0.55 * a;
-    let mut grains = Vec::new();
-    for k in 0..4 {
-        for j in 0..4 {
-            for i in 0..4 {
-                let shift = if (i + j + k) % 2 == 0 { 0.1 * a } else { -0.1 * a };
-                grains.push(Sphere::new([(i as f64 + 0.5) * a + shift, (j as f64 + 0.5) * a, (k as f64 + 0.5) * a - shift], r, 0));
+    let mut spheres = Vec::with_capacity(grains);
+    'fill: for k in 0..m {
+        for j in 0..m {
+            for i in 0..m {
+                if spheres.len() == grains {
+                    break 'fill;
+                }
+                let shift = if (i + j + k).is_multiple_of(2) { 0.1 * a } else { -0.1 * a };
+                spheres.push(Sphere::new([(i as f64 + 0.5) * a + shift, (j as f64 + 0.5) * a, (k as f64 + 0.5) * a - shift], r, 0));
             }
         }
     }
-    paint(&mut s, &grains);
+    paint(&mut s, &spheres);
     s
+}
+
+/// Grains per side of `packed_setup`'s array.
+fn packed_side(grains: usize) -> usize {
+    (1..).find(|m| m * m * m >= grains).expect("a cube holds any count")
 }
 
 /// Links from fluid nodes into grains in the hydrodynamic lattice.
@@ -202,7 +223,7 @@ pub fn run_bench(
     lattices: &[(LatticeKind, LatticeKind)],
     steps: u64,
     backend: Backend,
-    packed: bool,
+    packed: Option<usize>,
 ) -> anyhow::Result<BenchReport> {
     let backend = backend.resolve().0;
     let gpu = backend == Backend::Gpu;
@@ -212,11 +233,23 @@ pub fn run_bench(
     } else {
         ("host CPU".to_string(), host::copy_bandwidth_gbs(), Some(host::peak_gflops()))
     };
+    if let Some(grains) = packed {
+        for &n in sizes {
+            let r = 0.55 * n as f64 / packed_side(grains) as f64;
+            anyhow::ensure!(
+                r >= 3.0,
+                "--packed-grains {grains} at {n}^3: grains of radius {r:.1} lu (at least 3 lu; fewer grains or a larger grid)"
+            );
+        }
+    }
     let mut cases = Vec::new();
     let mut name = String::new();
     for &(lg, lh) in lattices {
         for &n in sizes {
-            let setup = if packed { packed_setup(n, lg, lh) } else { drop_setup(n, lg, lh) };
+            let setup = match packed {
+                Some(grains) => packed_setup(n, grains, lg, lh),
+                None => drop_setup(n, lg, lh),
+            };
             let (mut s, bpn): (Box<dyn Solver>, u64) = if gpu {
                 let s = GpuSolver::new(shared_context()?, &setup)?;
                 let b = s.memory_plan().bytes_per_node_step();
@@ -235,7 +268,10 @@ pub fn run_bench(
             let d = s.diagnostics()?;
             anyhow::ensure!(d.nonfinite == 0, "bench case {n}^3 {lg:?}/{lh:?} went non-finite");
             let step_ms = seconds * 1e3 / steps as f64;
-            let grain_work = if packed { Some(grain_work(s.as_mut(), boundary_links(&setup), step_ms, 10)?) } else { None };
+            let grain_work = match packed {
+                Some(_) => Some(grain_work(s.as_mut(), setup.params.width, boundary_links(&setup), step_ms, 10)?),
+                None => None,
+            };
             let nodes = setup.dims.count();
             let fluid = setup.fluid_count();
             let mlups = fluid as f64 * steps as f64 / seconds / 1e6;
@@ -299,7 +335,7 @@ impl std::fmt::Display for BenchReport {
             if let Some(w) = &c.grain_work {
                 writeln!(
                     f,
-                    "{:>5}^3 {} grains, {} links: step {:.2} ms, loads {:.2} ms at rest / {:.2} ms moving ({:.0} % of a step), move {:.2} ms",
+                    "{:>5}^3 {} grains, {} links: step {:.2} ms, loads {:.2} ms at rest / {:.2} ms moving ({:.0} % of a step), move {:.2} ms, analysis {:.1} ms",
                     c.n,
                     w.grains,
                     w.boundary_links,
@@ -307,7 +343,8 @@ impl std::fmt::Display for BenchReport {
                     w.loads_at_rest_ms,
                     w.loads_moving_ms,
                     100.0 * w.loads_share,
-                    w.move_ms
+                    w.move_ms,
+                    w.analysis_ms
                 )?;
             }
         }

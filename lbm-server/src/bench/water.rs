@@ -31,6 +31,17 @@ fn time_ms(reps: u32, mut f: impl FnMut() -> anyhow::Result<()>) -> anyhow::Resu
     Ok(1e3 * t.elapsed().as_secs_f64() / reps as f64)
 }
 
+/// One water analysis as the served session does it on a periodic box: the fields read
+/// back, the clusters labelled with eq. 10, the interface area; returns the cluster count
+/// and the area.
+pub fn analysis(s: &mut dyn Solver, width: f64) -> anyhow::Result<(usize, f64)> {
+    let f = s.fields()?;
+    let w = crate::analysis::water::water_state(&f, [true; 3], width);
+    let area = crate::process::relax::interface_area(&f, width);
+    anyhow::ensure!(area.is_finite(), "water analysis: interface area {area}");
+    Ok((w.cluster_count(), area))
+}
+
 pub fn water_cost(sizes: &[usize], steps: u64) -> anyhow::Result<Vec<WaterCost>> {
     let ctx = shared_context()?;
     let mut rows = Vec::new();
@@ -48,10 +59,8 @@ pub fn water_cost(sizes: &[usize], steps: u64) -> anyhow::Result<Vec<WaterCost>>
         })?;
         let width = setup.params.width;
         let analysis_ms = time_ms(3, || {
-            let f = s.fields()?;
-            let w = crate::analysis::water::water_state(&f, [true; 3], width);
-            let area = crate::process::relax::interface_area(&f, width);
-            anyhow::ensure!(w.cluster_count() == 1 && area > 0.0, "bench drop {n}^3: {} clusters", w.cluster_count());
+            let (clusters, area) = analysis(&mut s, width)?;
+            anyhow::ensure!(clusters == 1 && area > 0.0, "bench drop {n}^3: {clusters} clusters, interface area {area}");
             Ok(())
         })?;
         let d = s.diagnostics()?;

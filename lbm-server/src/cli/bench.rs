@@ -39,6 +39,10 @@ pub struct Args {
     /// box: MLUPS counts fluid nodes, so the two compare what skipping solids saves.
     #[arg(long)]
     pub packed: bool,
+    /// Grains of --packed: the first N sites of a cubic array (3,750 at --sizes 350: the
+    /// paper's count, radius ~12 lu).
+    #[arg(long, default_value_t = 64)]
+    pub packed_grains: usize,
     /// Instead of throughput: the static drop of ../shared/peers/lbmpy_laplace.py (R = 14,
     /// W = 5, gamma = 1e-4, density ratio 1000) on the first --sizes grid (default 64) and
     /// first --lattices pair, run for --steps: MLUPS and the Laplace error, to set beside
@@ -166,7 +170,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for n in &names {
         pairs.push(parse_pair(n)?);
     }
-    let report = lbm_server::bench::run_bench(&sizes, &pairs, steps, backend, args.packed)?;
+    anyhow::ensure!(args.packed_grains >= 1, "--packed-grains must be at least 1");
+    let report = lbm_server::bench::run_bench(&sizes, &pairs, steps, backend, args.packed.then_some(args.packed_grains))?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

@@ -304,25 +304,7 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
     /// corners of its cell that are `live` (fluid or boundary solids, whose ghost phi
     /// continues the profile; deeper solids keep stale values), weights renormalised.
     fn phi_on_sphere(&self, at: [f64; 3], live: &[bool]) -> f64 {
-        let d = self.dims;
-        let base = at.map(f64::floor);
-        let len = [d.nx, d.ny, d.nz];
-        if !(0..3).all(|a| base[a] >= 0.0 && base[a] + 1.0 < len[a] as f64) {
-            return interpolate_live(d.cell_corners(at).map(|(k, w, _)| (k, w)), &self.phi, live);
-        }
-        // A cell none of whose corners wraps (nearly all): Dims::cell_corners' nodes and
-        // weights, in its order, without its periodic arithmetic.
-        let k0 = d.index(base[0] as usize, base[1] as usize, base[2] as usize);
-        let f = [at[0] - base[0], at[1] - base[1], at[2] - base[2]];
-        let wt = |a: usize, o: usize| if o == 1 { f[a] } else { 1.0 - f[a] };
-        interpolate_live(
-            std::array::from_fn(|c| {
-                let o = [c & 1, (c >> 1) & 1, (c >> 2) & 1];
-                (k0 + o[0] + d.nx * (o[1] + d.ny * o[2]), wt(0, o[0]) * wt(1, o[1]) * wt(2, o[2]))
-            }),
-            &self.phi,
-            live,
-        )
+        interpolate_live(self.dims.cell_weights(at), &self.phi, live)
     }
 }
 

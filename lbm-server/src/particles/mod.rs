@@ -17,14 +17,19 @@ pub use solid_map::{Remap, SolidMap};
 pub use sphere::Sphere;
 
 /// Minimum-image offset from `c` to node coordinates `x` in a periodic box.
+#[inline]
 pub fn min_image(dims: Dims, x: [f64; 3], c: [f64; 3]) -> [f64; 3] {
     let len = [dims.nx as f64, dims.ny as f64, dims.nz as f64];
-    let mut d = [0.0; 3];
-    for a in 0..3 {
+    std::array::from_fn(|a| {
         let v = x[a] - c[a];
-        d[a] = v - len[a] * (v / len[a]).round();
-    }
-    d
+        // Within a quarter box (a grain's own nodes, nearly every call) the image is v itself
+        // and the division is skipped; the round below would give the same.
+        if v.abs() < 0.25 * len[a] {
+            v
+        } else {
+            v - len[a] * (v / len[a]).round()
+        }
+    })
 }
 
 /// Mark the nodes whose centre lies inside a sphere as solid of its material and record
@@ -161,6 +166,19 @@ mod tests {
             let v = 4.0 / 3.0 * std::f64::consts::PI * 512.0;
             assert!((n / v - 1.0).abs() < 0.03, "centre {centre:?}: {n} nodes vs {v}");
             assert_eq!(s.owner.iter().filter(|&&o| o == 1).count() as f64, n);
+        }
+    }
+
+    #[test]
+    fn min_image_is_the_nearest_periodic_image_on_both_sides_of_its_shortcut() {
+        // Reference: the image of x - c nearest zero, by enumerating images; offsets across
+        // the quarter box where the shortcut ends, the half box, and beyond the box.
+        let dims = drop_setup(32, LatticeKind::D3Q19, LatticeKind::D3Q7).dims;
+        for k in -400..=400 {
+            let v = k as f64 * 0.1 + 0.013;
+            let d = min_image(dims, [v, 0.0, 0.0], [0.0; 3])[0];
+            let best = (-3..=3).map(|m| v - 32.0 * m as f64).fold(f64::INFINITY, |b, w| if w.abs() < b.abs() { w } else { b });
+            assert!((d - best).abs() < 1e-12, "offset {v}: {d} vs {best}");
         }
     }
 
