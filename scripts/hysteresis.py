@@ -1,7 +1,7 @@
 """Drying and wetting of a confined granular sample: the soil-water hysteresis of the paper.
 
     yade scripts/hysteresis.py [options]          # small default sample, minutes on 2 cores
-    yade scripts/hysteresis.py --medium           # the paper's resolution and path with a bulk: ~1.6 h on 2 cores
+    yade scripts/hysteresis.py --medium           # the paper's resolution and path with a bulk: ~1 h on 2 cores
     yade scripts/hysteresis.py --paper            # the paper's setup (3,750 grains, 350^3-class grid)
     yade scripts/hysteresis.py --help             # every option, with its default
 
@@ -59,7 +59,7 @@ def options(argv):
     preset = p.add_mutually_exclusive_group()
     preset.add_argument("--paper", action="store_true", help="the paper's setup: " + json.dumps(PAPER))
     preset.add_argument("--medium", action="store_true",
-                        help="the paper's resolution and path with a bulk (the loop: ~1.6 h on 2 cores, two thirds of it drying): "
+                        help="the paper's resolution and path with a bulk (the loop: ~1 h on 2 cores, 61 min measured, 38 of them drying): "
                         + json.dumps(MEDIUM))
     g = p.add_argument_group("sample (paper Table 1)")
     g.add_argument("--grains", type=int, default=30, help="number of grains (paper: 3750)")
@@ -208,8 +208,8 @@ def main(argv):
     log(f"{a.grains} grains, D {a.d_min * 1e6:.0f}-{a.d_max * 1e6:.0f} um; confined box ~{side * 1e3:.3f} mm; "
         f"fluid grid ~{n}^3 = {nodes / 1e6:.2f} M nodes of {a.dx * 1e6:g} um, ~{gib:.2f} GiB on the device")
     log(f"path Sr -> {a.sr_min} -> {a.sr_max}, up to {a.max_points} steps of at most {a.relax_max} LBM steps: "
-        f"~{nodes * a.relax_max * a.max_points / 7.5e6 / 3600:.1f} h at 7.5 M node updates/s (the CPU engine on 2 cores, "
-        "coupled, in a packed sample: docs/performance.md), "
+        f"~{nodes * a.relax_max * a.max_points / 11e6 / 3600:.1f} h at 11 M node updates/s (the CPU engine on 2 cores, "
+        "coupled, in a packed sample: the --medium loop, docs/hysteresis.md), "
         f"~{nodes * a.relax_max * a.max_points / 3e9 / 60:.1f} min at 3 GLUPS (a data-centre GPU), at most")
     if a.density_scale != 1 or a.inertia_scale != 1:
         log(f"warning: --density-scale {a.density_scale:g} and --inertia-scale {a.inertia_scale:g} make the grains "
