@@ -3,9 +3,9 @@
 # throughput at 128/256/350^3 (D3Q19/D3Q7), the WGSL kernels against the f64 oracle
 # (tests/gpu_vs_cpu.rs), the R = 16 lu pendular bridge, the water analysis per grid, and a
 # 350^3 packed bed of 3,750 fixed grains (the paper's count and grid) timed part by part:
-# fluid step, loads, one move, one water analysis. Sized to finish in under 8 minutes on
-# one data-centre GPU; each part has its own time limit, and a part that fails or runs out
-# is recorded as such while the others still run.
+# fluid step, loads, one move, one water analysis (the analysis at 350^3 is timed there).
+# Each part has its own time limit, 8 minutes together at most, and a part that fails or
+# runs out is recorded as such while the others still run.
 #
 #   bash scripts/device_check.sh --prepare            # on the build machine: binaries into .device/
 #   bash scripts/device_check.sh [--small] [--out FILE]
@@ -76,7 +76,7 @@ if [ "$small" = 1 ]; then
     sizes=24,32; steps=10; radius=4; water=24; packed="--sizes 32 --packed-grains 27 --steps 5"
     filter=(d3q19_d3q7_trt_agrees)
 else
-    sizes=128,256,350; steps=200; radius=16; water=64,128,256,350; packed="--sizes 350 --packed-grains 3750 --steps 100"
+    sizes=128,256,350; steps=200; radius=16; water=64,128,256; packed="--sizes 350 --packed-grains 3750 --steps 100"
     filter=()
 fi
 
@@ -93,18 +93,18 @@ part() {
     echo "[device_check $(date +%T)] $name: rc $rc, $((SECONDS - t0)) s" >&2
 }
 
-part adapters 60 "$server" info
-part bench 150 "$server" bench --backend gpu --sizes "$sizes" --lattices D3Q19/D3Q7 --steps "$steps" --json
+part adapters 30 "$server" info
+part bench 90 "$server" bench --backend gpu --sizes "$sizes" --lattices D3Q19/D3Q7 --steps "$steps" --json
 if [ -n "$agree" ]; then
-    part agreement 150 "$agree" --test-threads 1 --nocapture "${filter[@]}"
+    part agreement 90 "$agree" --test-threads 1 --nocapture "${filter[@]}"
 else
     echo "agreement skipped: no gpu_vs_cpu test binary (run --prepare, or set GPU_VS_CPU)" >"$work/agreement.err"
     echo "agreement skipped 0" >>"$work/parts.txt"
 fi
-part bridge 120 "$server" bench --backend gpu --bridge "$radius" --json
-part water 120 "$server" bench --water --sizes "$water" --steps "$steps" --json
+part bridge 60 "$server" bench --backend gpu --bridge "$radius" --json
+part water 90 "$server" bench --water --sizes "$water" --steps "$steps" --json
 # shellcheck disable=SC2086
-part packed 180 "$server" bench --backend gpu --packed $packed --lattices D3Q19/D3Q7 --json
+part packed 120 "$server" bench --backend gpu --packed $packed --lattices D3Q19/D3Q7 --json
 
 python3 - "$work" "$out" "$small" <<'EOF'
 import json, os, platform, sys, time
