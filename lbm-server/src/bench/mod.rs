@@ -188,7 +188,7 @@ pub fn packed_setup(n: usize, grains: usize, lg: LatticeKind, lh: LatticeKind) -
     s.params.contact_angles = vec![40f64.to_radians()];
     let m = packed_side(grains);
     let a = n as f64 / m as f64;
-    let r = 0.55 * a;
+    let r = packed_radius(n, grains);
     let mut spheres = Vec::with_capacity(grains);
     'fill: for k in 0..m {
         for j in 0..m {
@@ -208,6 +208,11 @@ pub fn packed_setup(n: usize, grains: usize, lg: LatticeKind, lh: LatticeKind) -
 /// Grains per side of `packed_setup`'s array.
 fn packed_side(grains: usize) -> usize {
     (1..).find(|m| m * m * m >= grains).expect("a cube holds any count")
+}
+
+/// The grain radius of `packed_setup` (lu): 0.55 of the array's spacing.
+fn packed_radius(n: usize, grains: usize) -> f64 {
+    0.55 * n as f64 / packed_side(grains) as f64
 }
 
 /// Links from fluid nodes into grains in the hydrodynamic lattice.
@@ -235,7 +240,7 @@ pub fn run_bench(
     };
     if let Some(grains) = packed {
         for &n in sizes {
-            let r = 0.55 * n as f64 / packed_side(grains) as f64;
+            let r = packed_radius(n, grains);
             anyhow::ensure!(
                 r >= 3.0,
                 "--packed-grains {grains} at {n}^3: grains of radius {r:.1} lu (at least 3 lu; fewer grains or a larger grid)"

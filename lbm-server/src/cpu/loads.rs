@@ -9,7 +9,7 @@ use super::{neg, Engine};
 use crate::grid::FLUID;
 use crate::particles::contact_line::{cut, divisions, face_triangles, vertex, FACES};
 use crate::particles::loads::{LOAD_WORDS, PURE_PHASE};
-use crate::particles::{GrainLoad, Sphere};
+use crate::particles::{min_image, GrainLoad, Sphere};
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet};
@@ -135,7 +135,6 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
         let (beta, kappa, gamma) = (p.beta(), p.kappa(), p.sigma);
         let (nx, plane) = (self.dims.nx as isize, self.plane_len() as isize);
         let off: Vec<isize> = G::E.iter().map(|e| e[0] as isize + nx * e[1] as isize + plane * e[2] as isize).collect();
-        let len = Vector3::new(self.dims.nx as f64, self.dims.ny as f64, self.dims.nz as f64);
         let moving = sp.is_moving();
         // Per direction: 2 w_i / cs2 (Ladd's term per unit e_i . u_w, and minus the area
         // vector per unit e_i) and cs2 / (2 w_i) (a link's pressure per unit population), so
@@ -159,13 +158,10 @@ impl<T: Real, G: Stencil, H: Stencil> Engine<T, G, H> {
             let gn = grad.norm();
             let nh = if gn > 1e-9 { grad / gn } else { Vector3::zeros() };
             let fk = beta * phi * phi * (1.0 - phi) * (1.0 - phi) + 0.5 * kappa * gn * gn;
-            let at = Vector3::new(node.at[0] as f64, node.at[1] as f64, node.at[2] as f64);
-            // The periodic image of the centre nearest the node (particles::min_image): its
-            // links' midpoints, half a link away, have the same one on any grain smaller
-            // than half the box.
-            let image = (at - centre).zip_map(&len, |d, l| l * (d / l).round());
-            // The node's offset from the centre; each link's lever is half a link further.
-            let r0 = at - centre - image;
+            // The node's offset from the periodic image of the centre nearest it; each link's
+            // lever is half a link further, with the same image on any grain smaller than
+            // half the box.
+            let r0 = Vector3::from(min_image(self.dims, node.at.map(|v| v as f64), sp.centre));
             // The Korteweg stress and the diffuse line are linear in the links' area
             // vectors dA_i: summed over the node's links they need only D = sum dA_i and,
             // for their torques, P = sum (-2 w_i / cs2) e_i e_i^T.

@@ -173,7 +173,7 @@ mod tests {
     fn min_image_is_the_nearest_periodic_image_on_both_sides_of_its_shortcut() {
         // Reference: the image of x - c nearest zero, by enumerating images; offsets across
         // the quarter box where the shortcut ends, the half box, and beyond the box.
-        let dims = drop_setup(32, LatticeKind::D3Q19, LatticeKind::D3Q7).dims;
+        let dims = Dims::new(32, 32, 32);
         for k in -400..=400 {
             let v = k as f64 * 0.1 + 0.013;
             let d = min_image(dims, [v, 0.0, 0.0], [0.0; 3])[0];
